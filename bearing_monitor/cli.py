@@ -1,0 +1,71 @@
+"""The umbrella command ``bearing-monitor <command>``.
+
+Every sub-command lives in ``bearing_monitor/commands/<module>.py`` and
+exposes ``add_arguments(parser)`` and ``run(args) -> int``; this file only
+dispatches, so commands are imported lazily (``bearing-monitor analyze``
+must not pay for rclpy or numba compilation it does not use).
+
+Exit codes: 0 success, 1 the job ran but failed, 2 bad input (one line on
+stderr naming the problem), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+from bearing_monitor import __version__
+from bearing_monitor.errors import BearingMonitorError
+
+#: command name -> (module under bearing_monitor.commands, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    'paper': ('paper', "reproduce the paper's figures and numbers"),
+    'analyze': ('analyze', 'diagnose a recording (.mat, .csv/.txt, .wav, .npy/.npz, bag)'),
+    'demo': ('demo', 'run the node set live and print what it detects'),
+    'record': ('record', "record the node set's topics to an MCAP bag"),
+    'play': ('play', 'replay a bag with its recorded timing'),
+    'import': ('import_', 'turn a real recording into a bag'),
+    'bag': ('bag', 'inspect or repair a bag (info, repair)'),
+}
+
+
+def _load(module: str):
+    return importlib.import_module(f'bearing_monitor.commands.{module}')
+
+
+def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
+    """Build the parser; only the command named in ``argv`` is imported."""
+    parser = argparse.ArgumentParser(
+        prog='bearing-monitor',
+        description='Rolling-bearing condition monitoring (ROS 2 Jazzy).')
+    parser.add_argument('--version', action='version', version=f'%(prog)s {__version__}')
+    sub = parser.add_subparsers(dest='command', metavar='<command>')
+    sub.required = True
+    wanted = next((a for a in argv if not a.startswith('-')), None)
+    for name, (module, help_text) in COMMANDS.items():
+        cmd = sub.add_parser(name, help=help_text, description=help_text)
+        if name == wanted:
+            _load(module).add_arguments(cmd)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``bearing-monitor``; returns the process exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
+    args = parser.parse_args(argv)
+    module, _ = COMMANDS[args.command]
+    try:
+        return int(_load(module).run(args) or 0)
+    except KeyboardInterrupt:
+        print('bearing-monitor: interrupted', file=sys.stderr)
+        return 130
+    except (BearingMonitorError, ValueError, OSError) as exc:
+        print(f'bearing-monitor {args.command}: {exc}', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Pure physics and signal-processing core (numpy/scipy/numba; never rclpy)."""
