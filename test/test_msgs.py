@@ -1,0 +1,155 @@
+"""Message <-> array conversion (bearing_monitor.msgs): layout, labels, rejection."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import Float32MultiArray, MultiArrayDimension, String
+
+from bearing_monitor import msgs
+from bearing_monitor.errors import InputError
+
+NAMES = ('s1', 's2', 's3', 's4')
+
+
+def _block(c: int = 4, n: int = 1000) -> np.ndarray:
+    t = np.arange(n) / 10000.0
+    return np.stack([np.sin(2 * np.pi * 100.0 * (k + 1) * t) * (k + 1) for k in range(c)])
+
+
+def test_accel_layout_follows_contract() -> None:
+    data = _block()
+    m = msgs.accel_to_msg(data, fs_hz=10000.0, channel_names=NAMES, seq=17,
+                          stamp_ns=1_700_000_000_123_456_789)
+    d0, d1 = m.layout.dim
+    assert (d0.label, d0.size, d0.stride) == ('channel:s1,s2,s3,s4', 4, 4000)
+    assert (d1.label, d1.size, d1.stride) == (
+        'sample:fs_hz=10000.0;seq=17;stamp_ns=1700000000123456789', 1000, 1000)
+    assert m.layout.data_offset == 0
+    # channel-major: the second row starts at index N
+    assert_allclose(m.data[1000:1010], data[1, :10].astype(np.float32))
+
+
+def test_accel_round_trip_through_cdr() -> None:
+    data = _block(c=3, n=257)
+    m = msgs.accel_to_msg(data, fs_hz=12800.0, channel_names=('x', 'y', 'z'), seq=3,
+                          stamp_ns=42)
+    back = msgs.msg_to_accel(deserialize_message(serialize_message(m), Float32MultiArray))
+    assert back.channel_names == ('x', 'y', 'z')
+    assert (back.fs_hz, back.seq, back.stamp_ns, back.n_samples) == (12800.0, 3, 42, 257)
+    assert back.data.dtype == np.float64
+    assert_array_equal(back.data, data.astype(np.float32).astype(np.float64))
+
+
+def _bad(**change) -> Float32MultiArray:
+    m = msgs.accel_to_msg(_block(), fs_hz=10000.0, channel_names=NAMES, seq=1, stamp_ns=5)
+    if 'dims' in change:
+        m.layout.dim = change['dims']
+    if 'size1' in change:
+        m.layout.dim[1].size = change['size1']
+    if 'label0' in change:
+        m.layout.dim[0].label = change['label0']
+    if 'label1' in change:
+        m.layout.dim[1].label = change['label1']
+    if 'data' in change:
+        m.data = change['data']
+    return m
+
+
+@pytest.mark.parametrize(('change', 'words'), [
+    ({'dims': []}, 'layout must have 2 dimensions (got 0)'),
+    ({'label0': 'chan:s1,s2,s3,s4'}, "dim[0] label must start with 'channel:'"),
+    ({'label0': 'channel:s1,s2,s2,s4'}, 'duplicate channel names'),
+    ({'label0': 'channel:s1,s2,s3'}, 'label names 3 channels, dim[0].size is 4'),
+    ({'label1': 'sample:seq=1;stamp_ns=5'}, 'label lacks fs_hz='),
+    ({'label1': 'sample:fs_hz=-3;seq=1;stamp_ns=5'}, 'fs_hz must be finite and > 0'),
+    ({'label1': 'sample:fs_hz=nan;seq=1;stamp_ns=5'}, 'fs_hz must be finite'),
+    ({'label1': 'sample:fs_hz=1e4;seq=x;stamp_ns=5'}, 'seq is not an integer'),
+    ({'data': [0.0] * 3999}, 'data has 3999'),
+    ({'size1': 2**31}, 'absurd array size 4 x 2147483648'),
+    ({'data': [float('nan')] + [0.0] * 3999}, 'non-finite samples in channel(s) s1'),
+])
+def test_accel_malformed_is_rejected_precisely(change: dict, words: str) -> None:
+    with pytest.raises(InputError) as info:
+        msgs.msg_to_accel(_bad(**change))
+    assert words in str(info.value)
+
+
+def test_accel_rejects_a_string_message() -> None:
+    with pytest.raises(InputError, match='not a Float32MultiArray'):
+        msgs.msg_to_accel(String(data='x'))
+
+
+def test_accel_to_msg_validates_shape() -> None:
+    with pytest.raises(InputError, match=r'shape \(4, N >= 1\)'):
+        msgs.accel_to_msg(np.zeros((3, 10)), fs_hz=1e4, channel_names=NAMES, seq=0, stamp_ns=0)
+
+
+def test_spectrum_round_trip_keeps_nan_rows() -> None:
+    s = np.abs(_block(c=2, n=513))
+    s[1] = np.nan
+    m = msgs.spectrum_to_msg(s, df_hz=0.5, channel_names=('a', 'b'), window_seq=9, stamp_ns=7)
+    assert m.layout.dim[1].label == 'bin:df_hz=0.5;window_seq=9;stamp_ns=7'
+    back = msgs.msg_to_spectrum(m, msgs.ENVELOPE_TOPIC)
+    assert (back.df_hz, back.window_seq, back.stamp_ns) == (0.5, 9, 7)
+    assert_allclose(back.data[0], s[0], rtol=1e-6)
+    assert np.all(np.isnan(back.data[1]))
+
+
+def test_band_and_fault_frequency_round_trip() -> None:
+    b = msgs.msg_to_band(msgs.band_to_msg([[2500.0, 4800.0], [1000.0, 2000.0]],
+                                          channel_names=('s1', 's2'), window_seq=4, stamp_ns=1))
+    assert_allclose(b.bands, [[2500.0, 4800.0], [1000.0, 2000.0]])
+    f = msgs.msg_to_fault_frequency(msgs.fault_frequency_to_msg(
+        [[89.3, 89.44, 0.93, 1], [math.nan, math.nan, 0.0, 0]],
+        bearing_names=('front', 'rear'), window_seq=4, stamp_ns=1))
+    d = f.as_dict()
+    assert d['front']['detected_hz'] == pytest.approx(89.3, rel=1e-6)
+    assert d['front']['level'] == 1.0
+    assert math.isnan(d['rear']['detected_hz'])
+
+
+def test_rig_round_trip_and_validation() -> None:
+    rig = {'shaft_hz': 25.0, 'sample_rate_hz': 10000.0, 'channels': list(NAMES),
+           'units': 'm/s^2', 'source': 'simulator',
+           'bearings': {'front': {'preset': '6206', 'channels': ['s1', 's2']},
+                        'rear': {'preset': '6206', 'channels': ['s3', 's4']}}}
+    info = msgs.msg_to_rig(msgs.rig_to_msg(rig))
+    assert info.bearings['rear']['channels'] == ('s3', 's4')
+    assert info.to_dict() == rig
+    bad = dict(rig, bearings={'front': {'preset': '6299', 'channels': ['s1']}})
+    with pytest.raises(InputError, match="unknown bearing preset '6299'"):
+        msgs.rig_to_msg(bad)
+    bad = dict(rig, bearings={'front': {'preset': '6206', 'channels': ['s9']}})
+    with pytest.raises(InputError, match=r"channels \['s9'\] are not among"):
+        msgs.rig_to_msg(bad)
+    with pytest.raises(InputError, match='invalid JSON'):
+        msgs.msg_to_rig(String(data='{oops'))
+    with pytest.raises(InputError, match="lacks a 'bearings'"):
+        msgs.msg_to_truth(String(data='{"model": "paper"}'))
+
+
+def test_qos_profiles() -> None:
+    q = msgs.accel_qos(msgs.default_depth(10000.0, 1000))
+    assert q.reliability == ReliabilityPolicy.RELIABLE and q.depth == 10
+    assert msgs.default_depth(10000.0, 100) == 100
+    assert msgs.latched_qos().durability == DurabilityPolicy.TRANSIENT_LOCAL
+
+
+def test_decoder_accepts_plain_attribute_objects() -> None:
+    """A rosbags/mcap_ros2 decoded message (numpy data, plain objects) decodes too."""
+    class Obj:
+        def __init__(self, **kw):
+            self.__dict__.update(kw)
+
+    m = msgs.accel_to_msg(_block(c=1, n=8), fs_hz=8.0, channel_names=('a',), seq=0,
+                          stamp_ns=0)
+    dims = [Obj(label=d.label, size=d.size, stride=d.stride) for d in m.layout.dim]
+    other = Obj(layout=Obj(dim=dims, data_offset=0), data=np.asarray(m.data))
+    assert msgs.msg_to_accel(other).data.shape == (1, 8)
+    assert isinstance(m.layout.dim[0], MultiArrayDimension)
