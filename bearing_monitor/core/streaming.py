@@ -234,3 +234,363 @@ class RigInfo:
                          for k, v in self.bearings.items()},
             'source': self.source,
         }
+
+
+# ------------------------------------------------------------------ windows
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        msg = f'{name} must be a finite number (got {value!r})'
+        raise ConfigError(msg)
+    return float(value)
+
+
+@dataclass(frozen=True)
+class StreamConfig:
+    """How the block stream is cut into analysis windows.
+
+    Parameters
+    ----------
+    window_s : float
+        Window duration, s, in (0, 60]. The window holds round(window_s * fs)
+        samples, fs taken from the stream; its envelope-spectrum resolution is
+        1 / window_s Hz.
+    overlap : float
+        Fraction of a window shared with the next one, in [0, 0.95]; the hop
+        is window * (1 - overlap) samples (at least one).
+    """
+
+    window_s: float = 1.0
+    overlap: float = 0.5
+
+    def __post_init__(self) -> None:
+        w = _number('window_s', self.window_s)
+        if not 0.0 < w <= 60.0:
+            msg = f'window_s must be in (0, 60] s (got {self.window_s!r})'
+            raise ConfigError(msg)
+        o = _number('overlap', self.overlap)
+        if not 0.0 <= o <= 0.95:
+            msg = f'overlap must be in [0, 0.95] (got {self.overlap!r})'
+            raise ConfigError(msg)
+        object.__setattr__(self, 'window_s', w)
+        object.__setattr__(self, 'overlap', o)
+
+    def window_samples(self, fs_hz: float) -> int:
+        """Samples per window at sample rate ``fs_hz`` (Hz); at least 16."""
+        return max(16, int(round(self.window_s * fs_hz)))
+
+    def hop_samples(self, fs_hz: float) -> int:
+        """Samples between the starts of consecutive windows."""
+        return max(1, int(round(self.window_samples(fs_hz) * (1.0 - self.overlap))))
+
+
+@dataclass(frozen=True)
+class Window:
+    """One analysis window cut from the block stream.
+
+    Attributes
+    ----------
+    data : ndarray, shape (C, W)
+        Samples, m/s^2.
+    fs_hz : float
+    channel_names : tuple of str
+    window_seq : int
+        Window counter (0, 1, 2 ...) of this buffer.
+    stamp_ns : int
+        Time of the window's last sample, ns (interpolated inside its block).
+    last_block_seq : int
+        Sequence number of the block holding the last sample.
+    lost_blocks, out_of_order_blocks : int
+        Cumulative counts since the buffer was created.
+    """
+
+    data: npt.NDArray[np.float64]
+    fs_hz: float
+    channel_names: tuple[str, ...]
+    window_seq: int
+    stamp_ns: int
+    last_block_seq: int
+    lost_blocks: int
+    out_of_order_blocks: int
+
+
+@dataclass
+class StreamCounters:
+    """What a :class:`WindowBuffer` has seen (cumulative)."""
+
+    blocks: int = 0
+    lost_blocks: int = 0
+    out_of_order_blocks: int = 0
+    restarts: int = 0
+    format_changes: int = 0
+    windows: int = 0
+
+
+class WindowBuffer:
+    """Cut a stream of :class:`AccelBlock` into overlapping windows.
+
+    Sequence numbers tell what happened between two blocks: ``seq == last+1``
+    is the normal case; a jump forward means ``seq - last - 1`` blocks were
+    lost, and the partial window is dropped (a window across a gap would
+    smear the spectrum); a step back with an older stamp is an out-of-order or
+    duplicate block and is dropped; a step back with a newer stamp is a
+    publisher restart (buffer reset). A change of channels or sample rate also
+    resets the buffer.
+
+    Parameters
+    ----------
+    config : StreamConfig
+    """
+
+    def __init__(self, config: StreamConfig = StreamConfig()) -> None:
+        self.config = config
+        self.counters = StreamCounters()
+        self._chunks: list[npt.NDArray[np.float64]] = []
+        self._n = 0
+        self._last_seq: int | None = None
+        self._last_stamp = 0
+        self._format: tuple[float, tuple[str, ...]] | None = None
+        self._window_seq = 0
+
+    def reset(self) -> None:
+        """Drop buffered samples (keeps counters and the window counter)."""
+        self._chunks = []
+        self._n = 0
+
+    def push(self, block: AccelBlock) -> list[Window]:
+        """Add one block; return the windows it completes (often none)."""
+        c = self.counters
+        fmt = (block.fs_hz, block.channel_names)
+        if self._format is not None and fmt != self._format:
+            c.format_changes += 1
+            self.reset()
+            self._last_seq = None
+        self._format = fmt
+        if self._last_seq is not None:
+            expected = self._last_seq + 1
+            if block.seq < expected:
+                if block.stamp_ns <= self._last_stamp:
+                    c.out_of_order_blocks += 1
+                    return []
+                c.restarts += 1
+                self.reset()
+            elif block.seq > expected:
+                c.lost_blocks += block.seq - expected
+                self.reset()
+        c.blocks += 1
+        self._last_seq = block.seq
+        self._last_stamp = block.stamp_ns
+        self._chunks.append(block.data)
+        self._n += block.n_samples
+        w = self.config.window_samples(block.fs_hz)
+        hop = self.config.hop_samples(block.fs_hz)
+        out: list[Window] = []
+        while self._n >= w:
+            buf = self._chunks[0] if len(self._chunks) == 1 else np.concatenate(self._chunks, 1)
+            after = self._n - w  # samples in the buffer after the window's last one
+            stamp = block.stamp_ns - int(round(after * 1e9 / block.fs_hz))
+            out.append(Window(buf[:, :w].copy(), block.fs_hz, block.channel_names,
+                              self._window_seq, max(0, stamp), block.seq, c.lost_blocks,
+                              c.out_of_order_blocks))
+            self._window_seq += 1
+            c.windows += 1
+            rest = buf[:, min(hop, self._n):]
+            self._chunks = [rest] if rest.shape[1] else []
+            self._n = rest.shape[1]
+        return out
+
+
+# ------------------------------------------------------------------ tracker
+LEVELS = ('OK', 'WARN', 'ERROR', 'STALE')
+
+#: fault -> key of FaultFrequencies giving its expected line
+FAULT_KEYS = {'outer_race': 'bpfo_hz', 'inner_race': 'bpfi_hz', 'ball': 'two_bsf_hz',
+              'cage': 'ftf_hz'}
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Hysteresis of the per-bearing decision.
+
+    Parameters
+    ----------
+    declare_windows : int
+        Consecutive windows showing the same fault before it is declared (1..100).
+    clear_windows : int
+        Consecutive windows without it before a declared fault is cleared (1..100).
+    min_confidence : float
+        A window counts as showing a fault only with confidence >= this, [0, 1].
+    error_zones : tuple of str
+        ISO 20816 zones that turn a declared fault from WARN into ERROR.
+    """
+
+    declare_windows: int = 3
+    clear_windows: int = 3
+    min_confidence: float = 0.5
+    error_zones: tuple[str, ...] = ('C', 'D')
+
+    def __post_init__(self) -> None:
+        for key in ('declare_windows', 'clear_windows'):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 100:
+                msg = f'{key} must be an integer in [1, 100] (got {v!r})'
+                raise ConfigError(msg)
+        c = _number('min_confidence', self.min_confidence)
+        if not 0.0 <= c <= 1.0:
+            msg = f'min_confidence must be in [0, 1] (got {self.min_confidence!r})'
+            raise ConfigError(msg)
+        zones = tuple(self.error_zones)
+        if any(z not in ('A', 'B', 'C', 'D') for z in zones):
+            msg = f'error_zones must be ISO 20816 zones among A, B, C, D (got {zones!r})'
+            raise ConfigError(msg)
+        object.__setattr__(self, 'error_zones', zones)
+
+
+@dataclass(frozen=True)
+class BearingDecision:
+    """State of one bearing after a window (what ``/diagnostics`` reports).
+
+    Attributes
+    ----------
+    bearing : str
+        Bearing name (``'front'``).
+    level : str
+        ``'OK'``, ``'WARN'``, ``'ERROR'`` (``'STALE'`` is set by the node).
+    fault : str
+        Declared fault (``'none'`` until it persisted ``declare_windows``).
+    frequency_hz, expected_hz : float or None
+        Found and kinematically expected frequency of the declared fault, Hz.
+    confidence : float
+    candidate : str
+        What this window alone shows.
+    streak : int
+        Consecutive windows the candidate has been seen (toward a change).
+    iso_zone : str
+    velocity_rms_mm_s : float
+    band_hz : tuple of float
+    sensor_status : str
+    message : str
+        One human sentence.
+    window_seq : int
+    stamp_ns : int
+    """
+
+    bearing: str
+    level: str
+    fault: str
+    frequency_hz: float | None
+    expected_hz: float | None
+    confidence: float
+    candidate: str
+    streak: int
+    iso_zone: str
+    velocity_rms_mm_s: float
+    band_hz: tuple[float, float]
+    sensor_status: str
+    message: str
+    window_seq: int = 0
+    stamp_ns: int = 0
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        d = dict(self.__dict__)
+        d['band_hz'] = list(self.band_hz)
+        return d
+
+
+def _fault_words(fault: str) -> str:
+    return fault.replace('_', ' ') + ' fault'
+
+
+@dataclass
+class _Track:
+    declared: str = 'none'
+    pending: str = 'none'
+    streak: int = 0
+    frequency_hz: float | None = None
+    confidence: float = 0.0
+
+
+class HysteresisTracker:
+    """Per-bearing fault declaration with persistence (hysteresis).
+
+    A fault is declared after ``declare_windows`` consecutive windows whose
+    diagnosis shows it with ``confidence >= min_confidence``, and cleared
+    after ``clear_windows`` consecutive windows that do not; a different
+    fault replaces a declared one only after persisting the same way. Sensor
+    problems do not change the declared fault; they raise the level to WARN.
+    """
+
+    def __init__(self, config: TrackerConfig = TrackerConfig()) -> None:
+        self.config = config
+        self._tracks: dict[str, _Track] = {}
+
+    def reset(self, bearing: str | None = None) -> None:
+        """Forget the state of one bearing (or of all)."""
+        if bearing is None:
+            self._tracks.clear()
+        else:
+            self._tracks.pop(bearing, None)
+
+    def update(self, bearing: str, diagnosis: Any, *, expected: Mapping[str, float] | None = None,
+               window_seq: int = 0, stamp_ns: int = 0) -> BearingDecision:
+        """Feed one window's :class:`~bearing_monitor.core.analysis.Diagnosis` of a bearing.
+
+        Parameters
+        ----------
+        bearing : str
+        diagnosis : Diagnosis
+            Uses ``fault``, ``frequency_hz``, ``confidence``, ``band_hz``,
+            ``severity`` and ``sensor_status``.
+        expected : mapping, optional
+            Kinematic frequencies (``FaultFrequencies.as_dict()``), Hz, to
+            report the expected line of the declared fault.
+        window_seq, stamp_ns : int
+            Copied into the decision.
+        """
+        cfg = self.config
+        t = self._tracks.setdefault(bearing, _Track())
+        conf = float(diagnosis.confidence)
+        shows = diagnosis.fault if (diagnosis.fault != 'none' and conf >= cfg.min_confidence
+                                    and diagnosis.frequency_hz is not None) else 'none'
+        if shows == t.declared:
+            t.pending, t.streak = shows, 0
+            if shows != 'none':
+                t.frequency_hz, t.confidence = float(diagnosis.frequency_hz), conf
+        else:
+            if shows == t.pending:
+                t.streak += 1
+            else:
+                t.pending, t.streak = shows, 1
+            need = cfg.declare_windows if shows != 'none' else cfg.clear_windows
+            if t.streak >= need:
+                t.declared, t.streak = shows, 0
+                if shows != 'none':
+                    t.frequency_hz, t.confidence = float(diagnosis.frequency_hz), conf
+                else:
+                    t.frequency_hz, t.confidence = None, 0.0
+        severity = dict(getattr(diagnosis, 'severity', {}) or {})
+        zone = str(severity.get('iso_zone', '') or '')
+        vel = float(severity.get('velocity_rms_mm_s', math.nan))
+        sensor = str(diagnosis.sensor_status)
+        exp_hz = None
+        if t.declared != 'none' and expected is not None:
+            key = FAULT_KEYS.get(t.declared)
+            exp_hz = float(expected[key]) if key and key in expected else None
+        zone_txt = f'zone {zone}' if zone else 'zone unknown'
+        if t.declared != 'none':
+            level = 'ERROR' if zone in cfg.error_zones else 'WARN'
+            message = (f'{_fault_words(t.declared)}, {t.frequency_hz:.1f} Hz, '
+                       f'confidence {t.confidence:.2f}')
+        else:
+            level = 'OK'
+            message = f'no fault ({zone_txt})'
+        if sensor != 'ok':
+            level = 'ERROR' if level == 'ERROR' else 'WARN'
+            message += f'; sensor status {sensor}'
+        band = tuple(float(b) for b in diagnosis.band_hz)
+        return BearingDecision(bearing=bearing, level=level, fault=t.declared,
+                               frequency_hz=t.frequency_hz, expected_hz=exp_hz,
+                               confidence=t.confidence if t.declared != 'none' else conf,
+                               candidate=shows, streak=t.streak, iso_zone=zone,
+                               velocity_rms_mm_s=vel, band_hz=band, sensor_status=sensor,
+                               message=message, window_seq=window_seq, stamp_ns=stamp_ns)
