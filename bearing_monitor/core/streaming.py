@@ -594,3 +594,222 @@ class HysteresisTracker:
                                candidate=shows, streak=t.streak, iso_zone=zone,
                                velocity_rms_mm_s=vel, band_hz=band, sensor_status=sensor,
                                message=message, window_seq=window_seq, stamp_ns=stamp_ns)
+
+
+# ----------------------------------------------------- the chain, shared
+def transported(channel: Any) -> Any:
+    """A ChannelAnalysis as the diagnosis node rebuilds it from the topics.
+
+    The spectra and the band travel as float32 (``std_msgs/Float32MultiArray``);
+    the scalar fields travel exactly (JSON); the kurtogram does not travel.
+    """
+    def f32(a: Any) -> npt.NDArray[np.float64]:
+        return np.asarray(a, dtype=np.float32).astype(np.float64)
+
+    band = f32(channel.band_hz)
+    return replace(channel, spectrum=f32(channel.spectrum),
+                   envelope_spectrum=f32(channel.envelope_spectrum),
+                   band_hz=(float(band[0]), float(band[1])), kurtogram=None)
+
+
+def analyze_stream_window(window: Window, *, config: Any = None, units: str = 'm/s^2') -> Any:
+    """Analyse one window and round it as the topics carry it.
+
+    Parameters
+    ----------
+    window : Window
+    config : AnalysisConfig, optional
+    units : str
+        ``'m/s^2'`` or ``'g'``.
+
+    Returns
+    -------
+    WindowAnalysis
+        With every channel passed through :func:`transported`.
+    """
+    from bearing_monitor.core.analysis import AnalysisConfig, WindowAnalysis, analyze_window
+
+    result = analyze_window(window.data, fs_hz=window.fs_hz, channel_names=window.channel_names,
+                            config=config if config is not None else AnalysisConfig(),
+                            units=units)
+    return WindowAnalysis(channels=tuple(transported(ch) for ch in result.channels))
+
+
+def _json_float(x: Any) -> float | None:
+    v = float(x)
+    return v if math.isfinite(v) else None
+
+
+def window_status(window: Window, analysis: Any) -> dict[str, Any]:
+    """The ``/bearing/window_status`` JSON object of one analysed window."""
+    return {
+        'window_seq': window.window_seq,
+        'stamp_ns': window.stamp_ns,
+        'fs_hz': window.fs_hz,
+        'n_samples': int(window.data.shape[1]),
+        'last_block_seq': window.last_block_seq,
+        'lost_blocks': window.lost_blocks,
+        'out_of_order_blocks': window.out_of_order_blocks,
+        'channels': {ch.name: {
+            'fs_hz': ch.fs_hz, 'n_samples': ch.n_samples, 'sensor_status': ch.sensor_status,
+            'sensor_detail': ch.sensor_detail, 'kurtosis': _json_float(ch.kurtosis),
+            'velocity_rms_mm_s': _json_float(ch.velocity_rms_mm_s), 'iso_zone': ch.iso_zone,
+            'spectrum_df_hz': ch.spectrum_df_hz, 'envelope_df_hz': ch.envelope_df_hz,
+        } for ch in analysis.channels},
+    }
+
+
+def channels_from_topics(status: Mapping[str, Any], spectrum: Any, envelope: Any,
+                         bands: Any) -> Any:
+    """Rebuild the WindowAnalysis from one window's four messages (decoded).
+
+    Parameters
+    ----------
+    status : mapping
+        The ``/bearing/window_status`` object.
+    spectrum, envelope : SpectrumBlock
+        Decoded ``/bearing/spectrum`` and ``/bearing/envelope_spectrum``.
+    bands : BandBlock
+        Decoded ``/bearing/band``.
+
+    Raises
+    ------
+    InputError
+        When the four messages disagree on the channels or the window.
+    """
+    from bearing_monitor.core.analysis import ChannelAnalysis, WindowAnalysis
+
+    names = spectrum.channel_names
+    if envelope.channel_names != names or bands.channel_names != names:
+        msg = (f'window {status.get("window_seq")}: channel names differ between spectrum '
+               f'{names}, envelope {envelope.channel_names} and band {bands.channel_names}')
+        raise InputError(msg)
+    chans = status.get('channels')
+    if not isinstance(chans, Mapping) or set(chans) != set(names):
+        msg = f'window_status channels {sorted(chans or {})} do not match spectra {list(names)}'
+        raise InputError(msg)
+    out = []
+    for i, name in enumerate(names):
+        c = chans[name]
+        try:
+            out.append(ChannelAnalysis(
+                name=name, fs_hz=float(c['fs_hz']), n_samples=int(c['n_samples']),
+                sensor_status=str(c['sensor_status']), sensor_detail=str(c['sensor_detail']),
+                spectrum_df_hz=spectrum.df_hz, spectrum=spectrum.data[i],
+                envelope_df_hz=envelope.df_hz, envelope_spectrum=envelope.data[i],
+                band_hz=(float(bands.bands[i, 0]), float(bands.bands[i, 1])),
+                kurtosis=math.nan if c['kurtosis'] is None else float(c['kurtosis']),
+                velocity_rms_mm_s=(math.nan if c['velocity_rms_mm_s'] is None
+                                   else float(c['velocity_rms_mm_s'])),
+                iso_zone=str(c['iso_zone']), kurtogram=None))
+        except (KeyError, TypeError) as exc:
+            msg = f'window_status channel {name!r} lacks or mistypes a field ({exc!r})'
+            raise InputError(msg) from None
+    return WindowAnalysis(channels=tuple(out))
+
+
+def diagnose_window(analysis: Any, rig: RigInfo, *, config: Any = None,
+                    shaft_hz: float | None = None) -> dict[str, tuple[Any, dict[str, float]]]:
+    """Diagnose each bearing of the rig on its own channels.
+
+    Parameters
+    ----------
+    analysis : WindowAnalysis
+    rig : RigInfo
+    config : DiagnosisConfig, optional
+    shaft_hz : float, optional
+        Used when the rig does not give the shaft speed, Hz.
+
+    Returns
+    -------
+    dict
+        ``{bearing: (Diagnosis, expected kinematic frequencies dict)}`` for the
+        bearings whose channels are present in the window.
+
+    Raises
+    ------
+    InputError
+        No shaft speed known.
+    """
+    from bearing_monitor.core.analysis import DiagnosisConfig, WindowAnalysis, diagnose
+    from bearing_monitor.core.bearing import bearing_preset
+
+    f_r = rig.shaft_hz if rig.shaft_hz is not None else shaft_hz
+    if f_r is None:
+        msg = 'shaft speed unknown: the rig gives none and no shaft_hz fallback is set'
+        raise InputError(msg)
+    cfg = config if config is not None else DiagnosisConfig()
+    by_name = {ch.name: ch for ch in analysis.channels}
+    out = {}
+    for bearing, spec in rig.bearings.items():
+        chans = tuple(by_name[c] for c in spec['channels'] if c in by_name)
+        if not chans:
+            continue
+        geometry = bearing_preset(spec['preset'])
+        d = diagnose(WindowAnalysis(channels=chans), bearing=geometry, shaft_hz=f_r, config=cfg)
+        out[bearing] = (d, geometry.frequencies(f_r).as_dict())
+    return out
+
+
+@dataclass
+class StreamResult:
+    """What :func:`run_stream` returns.
+
+    Attributes
+    ----------
+    decisions : dict
+        ``{bearing: [BearingDecision per window]}``.
+    counters : StreamCounters
+        Blocks, windows, lost and out-of-order blocks.
+    """
+
+    decisions: dict[str, list[BearingDecision]] = field(default_factory=dict)
+    counters: StreamCounters = field(default_factory=StreamCounters)
+
+    @property
+    def final(self) -> dict[str, BearingDecision]:
+        """Last decision of each bearing."""
+        return {b: d[-1] for b, d in self.decisions.items() if d}
+
+
+def run_stream(blocks: Iterable[AccelBlock], rig: RigInfo | Mapping[str, Any], *,
+               stream: StreamConfig = StreamConfig(), tracker: TrackerConfig = TrackerConfig(),
+               analysis: Any = None, diagnosis: Any = None,
+               shaft_hz: float | None = None) -> StreamResult:
+    """Run the live chain offline: windows, analysis, diagnosis, hysteresis.
+
+    The envelope node does ``WindowBuffer.push`` -> :func:`analyze_stream_window`;
+    the diagnosis node rebuilds the same WindowAnalysis from the topics and runs
+    :func:`diagnose_window` -> :class:`HysteresisTracker`. This function does the
+    same in one loop, so a bag analysed here gives the decisions a replay
+    through the nodes gives.
+
+    Parameters
+    ----------
+    blocks : iterable of AccelBlock
+        In arrival order (a bag's ``/bearing/accel`` messages).
+    rig : RigInfo or dict
+        The ``/bearing/rig`` description.
+    stream, tracker : StreamConfig, TrackerConfig
+    analysis : AnalysisConfig, optional
+    diagnosis : DiagnosisConfig, optional
+    shaft_hz : float, optional
+        Fallback shaft speed, Hz, when the rig gives none.
+
+    Returns
+    -------
+    StreamResult
+    """
+    info = rig if isinstance(rig, RigInfo) else RigInfo.from_dict(rig)
+    buf = WindowBuffer(stream)
+    track = HysteresisTracker(tracker)
+    result = StreamResult(decisions={b: [] for b in info.bearings}, counters=buf.counters)
+    for block in blocks:
+        for window in buf.push(block):
+            wa = analyze_stream_window(window, config=analysis, units=info.units)
+            for bearing, (d, expected) in diagnose_window(wa, info, config=diagnosis,
+                                                          shaft_hz=shaft_hz).items():
+                result.decisions[bearing].append(track.update(
+                    bearing, d, expected=expected, window_seq=window.window_seq,
+                    stamp_ns=window.stamp_ns))
+    return result
