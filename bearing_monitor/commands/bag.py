@@ -1,0 +1,120 @@
+"""``bearing-monitor bag info BAG`` and ``bearing-monitor bag repair BAG``.
+
+``info`` reads the whole bag (tolerantly) and prints files, topics with types
+and readable message counts, duration, the recorded rig metadata, and every
+problem found (exit status 1 when there is one). ``repair`` rewrites the
+intact part as a complete bag (see :mod:`bearing_monitor.bag.repair`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Sub-commands ``info`` and ``repair``."""
+    sub = parser.add_subparsers(dest='bag_command', metavar='<info|repair>')
+    sub.required = True
+    info = sub.add_parser('info', help='topics, types, counts, duration, rig metadata')
+    info.add_argument('bag', metavar='BAG')
+    info.add_argument('--json', action='store_true', help='print one JSON object')
+    rep = sub.add_parser('repair', help='rebuild summary and metadata.yaml from the intact part')
+    rep.add_argument('bag', metavar='BAG')
+    rep.add_argument('--no-backup', action='store_true',
+                     help='delete the damaged originals instead of moving them to BAG.orig/')
+
+
+def bag_summary(path: str) -> dict:
+    """Everything ``bag info`` prints, as a JSON-ready dict."""
+    from bearing_monitor.bag.reader import deserialize, open_bag
+    from bearing_monitor.errors import InputError
+
+    bag = open_bag(path)
+    bag.scan()
+    rig = None
+    rig_error = None
+    for m in bag.messages(['/bearing/rig']):
+        try:
+            rig = json.loads(deserialize(m).data)
+        except (InputError, ValueError, AttributeError) as exc:
+            rig_error = str(exc)
+        break
+    times = bag.time_range_ns
+    meta = bag.metadata or {}
+    return {
+        'path': str(bag.path),
+        'files': [f.name for f in bag.files],
+        'version': meta.get('version'),
+        'storage_identifier': meta.get('storage_identifier', 'mcap'),
+        'ros_distro': meta.get('ros_distro'),
+        'start_ns': times[0] if times else None,
+        'end_ns': times[1] if times else None,
+        'duration_s': (times[1] - times[0]) / 1e9 if times else 0.0,
+        'message_count': bag.message_count,
+        'topics': [{'name': t.name, 'type': t.msgtype, 'count': t.message_count,
+                    'type_hash': t.type_hash,
+                    'qos': [{k: q.get(k) for k in ('reliability', 'durability')}
+                            for q in t.qos_profiles],
+                    'known_type': t.known_type}
+                   for t in bag.topics.values()],
+        'rig': rig,
+        'rig_error': rig_error,
+        'problems': list(bag.problems),
+    }
+
+
+def _print_info(s: dict) -> None:
+    print(f'Bag:           {s["path"]}')
+    print(f'Files:         {", ".join(s["files"]) or "(none)"}')
+    print(f'Format:        rosbag2 v{s["version"]} ({s["storage_identifier"]}), '
+          f'distro {s["ros_distro"]}')
+    if s['start_ns'] is not None:
+        start = datetime.datetime.fromtimestamp(s['start_ns'] / 1e9, datetime.timezone.utc)
+        print(f'Start:         {start.isoformat()} ({s["start_ns"]} ns)')
+    print(f'Duration:      {s["duration_s"]:.3f} s')
+    print(f'Messages:      {s["message_count"]}')
+    print('Topics:')
+    width = max((len(t['name']) for t in s['topics']), default=0)
+    for t in s['topics']:
+        qos = '/'.join(f'{q["reliability"]},{q["durability"]}' for q in t['qos'][:1]) or '-'
+        flag = '' if t['known_type'] else '  [unknown type: no definition]'
+        print(f'  {t["name"]:<{width}}  {t["type"]:<34} {t["count"]:>7} msgs  qos {qos}{flag}')
+    if s['rig'] is not None:
+        print('Rig metadata (/bearing/rig):')
+        for key, value in s['rig'].items():
+            print(f'  {key}: {json.dumps(value)}')
+    elif s['rig_error']:
+        print(f'Rig metadata:  unreadable ({s["rig_error"]})')
+    else:
+        print('Rig metadata:  none (no /bearing/rig message)')
+    if s['problems']:
+        print('Problems:')
+        for p in s['problems']:
+            print(f'  - {p}')
+
+
+def run(args: argparse.Namespace) -> int:
+    """0 on success; ``info`` returns 1 when the bag is damaged."""
+    if args.bag_command == 'info':
+        s = bag_summary(args.bag)
+        if args.json:
+            print(json.dumps(s, indent=2))
+        else:
+            _print_info(s)
+        return 1 if s['problems'] else 0
+    from bearing_monitor.bag.repair import repair_bag
+
+    report = repair_bag(args.bag, backup=not args.no_backup)
+    if not report.repaired:
+        print(f'{report.path}: intact, nothing to repair ({report.recovered_messages} messages)')
+        return 0
+    print(f'{report.path}: repaired')
+    for p in report.problems:
+        print(f'  found: {p}')
+    print(f'  recovered {report.recovered_messages} messages: '
+          + ', '.join(f'{t} {n}' for t, n in report.counts.items()))
+    if report.backup is not None:
+        print(f'  damaged originals kept in {report.backup}')
+    return 0

@@ -1,0 +1,158 @@
+"""``bearing-monitor play BAG``: publish a bag's messages with their recorded timing.
+
+The stored CDR bytes are published as they are (``Publisher.publish(bytes)``),
+each at ``start + (log_time - first_log_time) / rate``. Every topic gets a
+publisher with the reliability and durability of the first offered QoS
+profile recorded for it (so ``/bearing/rig`` is again transient local and
+reaches late subscribers). ``--clock`` publishes ``/clock`` (bag time) at
+``--clock-hz`` and before each message, for nodes run with
+``use_sim_time:=true``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import time
+
+from bearing_monitor.errors import ConfigError, InputError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``bearing-monitor play``."""
+    parser.add_argument('bag', metavar='BAG', help='bag folder (or .mcap file)')
+    parser.add_argument('--rate', type=float, default=1.0, metavar='R',
+                        help='playback speed factor (default 1.0)')
+    parser.add_argument('--loop', action='store_true', help='play again and again until stopped')
+    parser.add_argument('--clock', action='store_true',
+                        help='publish /clock with the bag time (for use_sim_time)')
+    parser.add_argument('--clock-hz', type=float, default=40.0, metavar='HZ',
+                        help='/clock rate when --clock is given (default 40)')
+    parser.add_argument('--topics', nargs='+', metavar='TOPIC',
+                        help='play only these topics (default: all)')
+    parser.add_argument('--delay', type=float, default=1.0, metavar='S',
+                        help='wait S seconds after creating the publishers, so that '
+                             'subscribers discover them (default 1.0)')
+
+
+def _qos(profile: dict | None):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    profile = profile or {}
+    durability = (DurabilityPolicy.TRANSIENT_LOCAL
+                  if profile.get('durability') in ('transient_local', 1)
+                  else DurabilityPolicy.VOLATILE)
+    reliability = (ReliabilityPolicy.BEST_EFFORT
+                   if profile.get('reliability') in ('best_effort', 2)
+                   else ReliabilityPolicy.RELIABLE)
+    # A latched topic keeps only its latest value for late joiners; streams
+    # keep a deep history so a slow subscriber is not starved.
+    depth = 1 if durability == DurabilityPolicy.TRANSIENT_LOCAL else 1000
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
+                      durability=durability)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Play the bag (once, or until SIGINT with --loop); returns 0."""
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        msg = f'--rate must be a positive number (got {args.rate})'
+        raise ConfigError(msg)
+    if not (math.isfinite(args.clock_hz) and args.clock_hz > 0):
+        msg = f'--clock-hz must be positive (got {args.clock_hz})'
+        raise ConfigError(msg)
+    if not (math.isfinite(args.delay) and args.delay >= 0):
+        msg = f'--delay must be >= 0 seconds (got {args.delay})'
+        raise ConfigError(msg)
+
+    from bearing_monitor.bag.reader import open_bag
+    from bearing_monitor.commands.record import _msg_class
+
+    bag = open_bag(args.bag)
+    messages = list(bag.messages(args.topics))
+    if bag.problems:
+        more = f' (and {len(bag.problems) - 1} more)' if len(bag.problems) > 1 else ''
+        msg = (f'{bag.problems[0]}{more}; run `bearing-monitor bag repair {args.bag}` first')
+        raise InputError(msg)
+    if not messages:
+        what = f' on {" ".join(args.topics)}' if args.topics else ''
+        msg = f'{bag.path}: empty bag, no messages{what} to play'
+        raise InputError(msg)
+    messages.sort(key=lambda m: m.log_time_ns)
+    topics = bag.topics
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = {'flag': False}
+
+    def _stop(signum, frame) -> None:  # noqa: ARG001 (signal handler signature)
+        stop['flag'] = True
+
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('bearing_monitor_player')
+    publishers = {}
+    for name in sorted({m.topic for m in messages}):
+        info = topics[name]
+        try:
+            cls = _msg_class(info.msgtype)
+        except (ImportError, AttributeError, ValueError):
+            print(f'play: {name} has type {info.msgtype!r}, which is not installed here; '
+                  'skipped', file=sys.stderr)
+            continue
+        publishers[name] = node.create_publisher(
+            cls, name, _qos(info.qos_profiles[0] if info.qos_profiles else None))
+    clock_pub = None
+    if args.clock:
+        from rosgraph_msgs.msg import Clock
+
+        clock_pub = node.create_publisher(Clock, '/clock', 10)
+
+    def publish_clock(bag_ns: int) -> None:
+        if clock_pub is None:
+            return
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(int(bag_ns), 1_000_000_000)
+        clock_pub.publish(msg)
+
+    first = messages[0].log_time_ns
+    sent = 0
+    try:
+        deadline = time.monotonic() + args.delay
+        while not stop['flag'] and time.monotonic() < deadline:
+            time.sleep(0.02)
+        while not stop['flag']:
+            start = time.monotonic()
+            next_clock = start
+            for m in messages:
+                due = start + (m.log_time_ns - first) / 1e9 / args.rate
+                while not stop['flag']:
+                    now = time.monotonic()
+                    if clock_pub is not None and now >= next_clock:
+                        publish_clock(first + int((now - start) * args.rate * 1e9))
+                        next_clock = now + 1.0 / args.clock_hz
+                    if now >= due:
+                        break
+                    wake = min(due, next_clock) if clock_pub is not None else due
+                    time.sleep(max(0.0, min(wake - now, 0.05)))
+                if stop['flag']:
+                    break
+                publish_clock(m.log_time_ns)
+                pub = publishers.get(m.topic)
+                if pub is not None:
+                    pub.publish(m.data)
+                    sent += 1
+            if not args.loop:
+                break
+        # Let reliable writers hand the last samples over before tearing down.
+        deadline = time.monotonic() + 0.5
+        while not stop['flag'] and time.monotonic() < deadline:
+            time.sleep(0.02)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(f'play: published {sent} messages from {bag.path}', file=sys.stderr)
+    return 0

@@ -1,0 +1,181 @@
+"""``bearing-monitor record OUT``: record topics to a rosbag2-format MCAP bag.
+
+Subscriptions are raw (``raw=True``): the CDR bytes are stored exactly as
+received, with the receive time (system clock, ns since epoch) as log time,
+as ``ros2 bag record`` does. A topic is subscribed once a publisher of it is
+discovered, with a QoS compatible with every offered profile (best effort if
+any publisher is, transient local if all are, so ``/bearing/rig`` is got
+even when it was published before the recorder started); the offered
+profiles go into the bag for ``play``.
+
+The bag is flushed every ``--flush-interval`` seconds (closed chunk, written
+to the OS), so after SIGKILL ``bearing-monitor bag repair OUT`` recovers all
+but at most that much. SIGINT and SIGTERM stop recording and close the bag
+properly (summary, ``metadata.yaml``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import signal
+import sys
+import time
+
+from bearing_monitor.errors import ConfigError, InputError
+
+#: Topics recorded when --topics is not given: the node set's topic contract.
+DEFAULT_TOPICS = (
+    '/bearing/accel', '/bearing/rig', '/bearing/truth', '/bearing/spectrum',
+    '/bearing/envelope_spectrum', '/bearing/band', '/bearing/window_status',
+    '/bearing/fault_frequency', '/diagnostics',
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``bearing-monitor record``."""
+    parser.add_argument('out', metavar='OUT', help='bag folder to create (must not exist)')
+    parser.add_argument('--topics', nargs='+', metavar='TOPIC',
+                        help=f'topics to record (default: {" ".join(DEFAULT_TOPICS)})')
+    parser.add_argument('--duration', type=float, metavar='S',
+                        help='stop after S seconds (default: until SIGINT/SIGTERM)')
+    parser.add_argument('--split-duration', type=float, metavar='S',
+                        help='start a new .mcap file every S seconds of recording')
+    parser.add_argument('--compression', choices=('zstd', 'none'), default='zstd',
+                        help='chunk compression (default zstd)')
+    parser.add_argument('--flush-interval', type=float, default=0.5, metavar='S',
+                        help='close a chunk and flush to disk every S seconds (default 0.5)')
+
+
+def _msg_class(msgtype: str):
+    pkg, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+def qos_to_dict(profile) -> dict:
+    """rclpy ``QoSProfile`` of a discovered publisher -> rosbag2 v9 offered-QoS dict."""
+    from bearing_monitor.bag.writer import qos_profile
+
+    def dur(d) -> dict:
+        ns = int(d.nanoseconds)
+        if ns >= 9223372036854775807 or ns == 0x7FFFFFFFFFFFFFFF or ns < 0:
+            return {'sec': 9223372036, 'nsec': 854775807}
+        return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
+
+    def name(policy) -> str:
+        return policy.name.lower()
+
+    # As rosbag2 does: a publisher's history and depth are not discoverable.
+    return qos_profile(reliability=name(profile.reliability), durability=name(profile.durability),
+                       history='unknown', depth=0, deadline=dur(profile.deadline),
+                       lifespan=dur(profile.lifespan), liveliness=name(profile.liveliness),
+                       liveliness_lease_duration=dur(profile.liveliness_lease_duration),
+                       avoid_ros_namespace_conventions=bool(
+                           profile.avoid_ros_namespace_conventions))
+
+
+def _subscription_qos(offered: list):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
+    latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                    for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=1000,
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Record until --duration elapsed or SIGINT/SIGTERM; returns 0."""
+    for name in ('duration', 'split_duration', 'flush_interval'):
+        value = getattr(args, name)
+        if value is not None and not value > 0:
+            msg = f'--{name.replace("_", "-")} must be positive (got {value})'
+            raise ConfigError(msg)
+    topics = tuple(args.topics or DEFAULT_TOPICS)
+    bad = [t for t in topics if not t.startswith('/')]
+    if bad:
+        msg = f'--topics must be absolute topic names starting with "/" (got {bad})'
+        raise ConfigError(msg)
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from bearing_monitor.bag.writer import BagWriter, type_definition
+
+    writer = BagWriter(args.out, compression=args.compression,
+                       split_duration_s=args.split_duration,
+                       flush_interval_s=args.flush_interval)
+    stop = {'flag': False}
+
+    def _stop(signum, frame) -> None:  # noqa: ARG001 (signal handler signature)
+        stop['flag'] = True
+
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('bearing_monitor_recorder')
+    subscriptions: dict[str, object] = {}
+    counts: dict[str, int] = {}
+    warned: set[str] = set()
+
+    def make_callback(topic: str):
+        def _cb(data: bytes) -> None:
+            writer.write(topic, time.time_ns(), data)
+            counts[topic] = counts.get(topic, 0) + 1
+        return _cb
+
+    def discover() -> None:
+        for topic in topics:
+            if topic in subscriptions:
+                continue
+            infos = node.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            msgtype = infos[0].topic_type
+            try:
+                cls = _msg_class(msgtype)
+            except (ImportError, AttributeError, ValueError):
+                if topic not in warned:
+                    warned.add(topic)
+                    print(f'record: {topic} has type {msgtype}, which is not installed here; '
+                          'not recorded', file=sys.stderr)
+                continue
+            offered = [i.qos_profile for i in infos]
+            try:
+                msgdef, type_hash = type_definition(msgtype)
+            except InputError:
+                msgdef, type_hash = '', str(infos[0].topic_type_hash)
+            writer.add_topic(topic, msgtype, qos_profiles=[qos_to_dict(p) for p in offered],
+                             msgdef=msgdef, type_hash=type_hash)
+            subscriptions[topic] = node.create_subscription(
+                cls, topic, make_callback(topic), _subscription_qos(offered), raw=True)
+            print(f'record: subscribed to {topic} [{msgtype}]', file=sys.stderr)
+
+    started = time.monotonic()
+    last_discovery = last_flush = 0.0
+    print(f'record: recording to {args.out}', file=sys.stderr, flush=True)
+    try:
+        while not stop['flag']:
+            now = time.monotonic()
+            if args.duration is not None and now - started >= args.duration:
+                break
+            if now - last_discovery >= 0.1:
+                discover()
+                last_discovery = now
+            rclpy.spin_once(node, timeout_sec=0.05)
+            if now - last_flush >= args.flush_interval:
+                writer.flush()
+                last_flush = now
+    finally:
+        writer.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    total = sum(counts.values())
+    print(f'record: wrote {total} messages on {len(counts)} topic(s) to {args.out}',
+          file=sys.stderr)
+    for topic in topics:
+        if topic not in subscriptions:
+            print(f'record: no publisher of {topic} was seen', file=sys.stderr)
+    return 0
