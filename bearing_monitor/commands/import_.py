@@ -175,7 +175,8 @@ def run(args: argparse.Namespace) -> int:
     out = write_stream_bag(args.out, data, fs_hz=rec.fs_hz, channel_names=names, rig=rig,
                            block_samples=args.block_samples, compression=args.compression)
     seconds = data.shape[1] / rec.fs_hz
+    presets = ', '.join(f'{k}={v["preset"]}' for k, v in bearings.items())
     print(f'import: {args.path} -> {out}: {len(names)} channel(s) {",".join(names)}, '
           f'{rec.fs_hz:g} Hz, {seconds:.2f} s, shaft {rec.shaft_hz:.3f} Hz, '
-          f'bearings {", ".join(f"{k}={v["preset"]}" for k, v in bearings.items())}')
+          f'bearings {presets}')
     return 0
