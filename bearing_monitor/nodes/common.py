@@ -1,0 +1,223 @@
+"""Helpers shared by the three nodes: parameters from config dataclasses, diagnostics.
+
+Every scalar field of a core config dataclass (``SimulatorConfig``,
+``AnalysisConfig``, ...) becomes a ROS parameter of the same name, with the
+description taken from the dataclass' numpydoc ``Parameters`` section, so the
+dataclass stays the single validator: a parameter change is accepted only if
+``dataclasses.replace(config, **changes)`` succeeds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from typing import Any, Callable, Iterable, Mapping
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+LEVEL_BYTES = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
+               'ERROR': DiagnosticStatus.ERROR, 'STALE': DiagnosticStatus.STALE}
+LEVEL_RANK = {'OK': 0, 'WARN': 1, 'ERROR': 2, 'STALE': 3}
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """``{field: one-line description}`` from a numpydoc ``Parameters`` section."""
+    doc = cls.__doc__ or ''
+    out: dict[str, str] = {}
+    lines = doc.splitlines()
+    for i, line in enumerate(lines):
+        m = re.match(r'^\s*([a-z_][a-z0-9_]*(?:\s*,\s*[a-z_][a-z0-9_]*)*)\s*:\s*(.*)$', line)
+        if not m:
+            continue
+        indent = len(line) - len(line.lstrip())
+        text = []
+        for nxt in lines[i + 1:]:
+            if not nxt.strip() or len(nxt) - len(nxt.lstrip()) <= indent:
+                break
+            text.append(nxt.strip())
+        desc = (' '.join(text) or m.group(2)).replace('``', '').strip()
+        for name in m.group(1).split(','):
+            out.setdefault(name.strip(), f'{desc} [{m.group(2).strip()}]' if text else desc)
+    return out
+
+
+def _descriptor(name: str, value: Any, description: str, *, read_only: bool,
+                value_range: tuple[float, float] | None) -> ParameterDescriptor:
+    d = ParameterDescriptor(name=name, description=description[:1000], read_only=read_only)
+    if value_range is not None:
+        lo, hi = value_range
+        if isinstance(value, bool):
+            pass
+        elif isinstance(value, int):
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        elif isinstance(value, float):
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=0.0)]
+    return d
+
+
+def declare(node: Node, name: str, default: Any, description: str, *, read_only: bool = False,
+            value_range: tuple[float, float] | None = None) -> Any:
+    """Declare one parameter with a descriptor; return its (possibly overridden) value."""
+    node.declare_parameter(name, default, _descriptor(name, default, description,
+                                                      read_only=read_only,
+                                                      value_range=value_range))
+    return node.get_parameter(name).value
+
+
+def _param_value(value: Any) -> Any:
+    if isinstance(value, tuple):
+        return list(value)
+    return value
+
+
+def _field_value(template: Any, value: Any) -> Any:
+    if isinstance(template, tuple):
+        return tuple(value)
+    if isinstance(template, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def declarable_fields(cls: type) -> list[dataclasses.Field]:
+    """Fields of a config dataclass that map to ROS parameters (typed, non-None defaults)."""
+    out = []
+    default_obj = cls()
+    for f in dataclasses.fields(cls):
+        v = getattr(default_obj, f.name)
+        if isinstance(v, (bool, int, float, str)):
+            out.append(f)
+        elif isinstance(v, tuple) and v and all(isinstance(x, type(v[0])) for x in v) \
+                and isinstance(v[0], (str, float, int)) and not isinstance(v[0], bool):
+            out.append(f)
+    return out
+
+
+def declare_config(node: Node, cls: type, *, read_only: Iterable[str] = (),
+                   ranges: Mapping[str, tuple[float, float]] | None = None,
+                   defaults: Mapping[str, Any] | None = None) -> Any:
+    """Declare a parameter per scalar field of ``cls``; return the validated instance.
+
+    Raises
+    ------
+    ValueError
+        When the parameter values (command line, params file) do not make a
+        valid config; the node cannot start with it.
+    """
+    ranges = dict(ranges or {})
+    docs = field_docs(cls)
+    ro = set(read_only)
+    base = cls(**dict(defaults or {}))
+    values = {}
+    for f in declarable_fields(cls):
+        default = getattr(base, f.name)
+        desc = docs.get(f.name, f.name)
+        value = declare(node, f.name, _param_value(default), desc, read_only=f.name in ro,
+                        value_range=ranges.get(f.name))
+        values[f.name] = _field_value(default, value)
+    return dataclasses.replace(base, **values)
+
+
+def config_from_changes(config: Any, params: Iterable[Parameter]) -> tuple[Any, list[Parameter]]:
+    """Apply parameter changes that belong to ``config``; return (new config, the others).
+
+    Raises
+    ------
+    ValueError
+        From the dataclass validation (message names field and value).
+    """
+    names = {f.name for f in dataclasses.fields(config)}
+    changes, rest = {}, []
+    for p in params:
+        if p.name in names:
+            changes[p.name] = _field_value(getattr(config, p.name), p.value)
+        else:
+            rest.append(p)
+    if not changes:
+        return config, rest
+    return dataclasses.replace(config, **changes), rest
+
+
+def rejected(reason: str) -> SetParametersResult:
+    """A refused parameter change with its reason."""
+    return SetParametersResult(successful=False, reason=reason)
+
+
+def accepted() -> SetParametersResult:
+    """An accepted parameter change."""
+    return SetParametersResult(successful=True)
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return 'nan' if math.isnan(value) else f'{value:.6g}'
+    if isinstance(value, (list, tuple)):
+        return ','.join(_fmt(v) for v in value)
+    return str(value)
+
+
+def make_status(name: str, hardware_id: str, level: str, message: str,
+                values: Mapping[str, Any]) -> DiagnosticStatus:
+    """A ``DiagnosticStatus`` with string key/values."""
+    return DiagnosticStatus(level=LEVEL_BYTES[level], name=name, message=message,
+                            hardware_id=hardware_id,
+                            values=[KeyValue(key=str(k), value=_fmt(v))
+                                    for k, v in values.items()])
+
+
+class InputErrors:
+    """Counts malformed messages per topic and logs them throttled.
+
+    Parameters
+    ----------
+    node : Node
+    throttle_s : float
+        Minimum time between two log lines, s.
+    """
+
+    def __init__(self, node: Node, *, throttle_s: float = 5.0) -> None:
+        self._node = node
+        self._throttle_s = throttle_s
+        self.counts: dict[str, int] = {}
+        self.last: str = ''
+
+    @property
+    def total(self) -> int:
+        """All malformed messages seen."""
+        return sum(self.counts.values())
+
+    def report(self, topic: str, error: BaseException) -> None:
+        """Count and log (throttled) one bad message on ``topic``."""
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        self.last = f'{topic}: {error}'
+        self._node.get_logger().warning(
+            f'dropped malformed message ({self.counts[topic]} on {topic} so far): {error}',
+            throttle_duration_sec=self._throttle_s)
+
+    def values(self) -> dict[str, Any]:
+        """Key/values for a diagnostic status."""
+        out: dict[str, Any] = {'malformed_messages': self.total}
+        out.update({f'malformed {t}': n for t, n in self.counts.items()})
+        if self.last:
+            out['last_error'] = self.last
+        return out
+
+
+def guarded(node: Node, errors: InputErrors, topic: str,
+            fn: Callable[[Any], None]) -> Callable[[Any], None]:
+    """Wrap a subscription callback: bad input is counted, never raised into the executor."""
+    def callback(msg: Any) -> None:
+        try:
+            fn(msg)
+        except ValueError as exc:  # InputError, ConfigError and the core's ValueErrors
+            errors.report(topic, exc)
+        except Exception as exc:  # noqa: BLE001 - a node must survive any bad message
+            errors.report(topic, exc)
+            node.get_logger().error(f'unexpected {type(exc).__name__} on {topic}: {exc}',
+                                    throttle_duration_sec=5.0)
+    return callback
