@@ -1,0 +1,160 @@
+"""``bearing-monitor demo``: run the node set live and print what it detects.
+
+Starts the simulator, envelope and diagnosis nodes on one executor in this
+process (their messages go over the middleware, so ``ros2 topic echo`` sees
+them), prints a progress line per second, and at the end the detected fault
+and frequency of the front bearing against the simulator's ground truth.
+With ``--json`` the last stdout line is
+``{"fault", "detected_hz", "expected_hz", "status", ...}`` where status is the
+worst diagnostic level of the bearings at the end.
+
+Exit code 0 when the detected fault is the simulated one (``none`` included),
+1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from typing import Any
+
+FAULTS = ('outer_race', 'inner_race', 'ball', 'none')
+MODELS = ('contact', 'paper')
+_LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``bearing-monitor demo``."""
+    parser.add_argument('--duration', type=float, default=10.0, metavar='S',
+                        help='simulated seconds to run (default 10)')
+    parser.add_argument('--fault', choices=FAULTS, default='outer_race',
+                        help='defect of the front bearing (default outer_race)')
+    parser.add_argument('--model', choices=MODELS, default='contact',
+                        help='simulator model (default contact)')
+    parser.add_argument('--speedup', type=float, default=1.0,
+                        help='simulated seconds per wall-clock second (default 1)')
+    parser.add_argument('--seed', type=int, default=0, help='simulator seed')
+    parser.add_argument('--json', action='store_true',
+                        help='last stdout line: one JSON object with the result')
+
+
+def _level(status: Any) -> str:
+    return _LEVEL_NAMES.get(int.from_bytes(bytes(status.level), 'little'), 'ERROR')
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the demo; see the module docstring."""
+    from bearing_monitor.errors import InputError
+
+    if not (math.isfinite(args.duration) and 0.5 <= args.duration <= 3600.0):
+        raise InputError(f'--duration must be in [0.5, 3600] s (got {args.duration!r})')
+    if not (math.isfinite(args.speedup) and 0.1 <= args.speedup <= 100.0):
+        raise InputError(f'--speedup must be in [0.1, 100] (got {args.speedup!r})')
+
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import Float32MultiArray, String
+
+    from bearing_monitor import msgs
+    from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+    from bearing_monitor.nodes.simulator_node import SimulatorNode
+
+    out = sys.stderr if args.json else sys.stdout
+    rclpy.init(args=[])
+    executor = SingleThreadedExecutor()
+    nodes: list = []
+    state: dict[str, Any] = {'truth': None, 'faults': None, 'diag': {}}
+    try:
+        sim = SimulatorNode(parameter_overrides=[
+            Parameter('model', value=args.model), Parameter('front_defect', value=args.fault),
+            Parameter('seed', value=int(args.seed)),
+            Parameter('speedup', value=float(args.speedup))])
+        nodes += [sim, EnvelopeNode(), DiagnosisNode()]
+        probe = rclpy.create_node('bearing_monitor_demo')
+        nodes.append(probe)
+        for node in nodes:
+            executor.add_node(node)
+
+        def on_truth(m: String) -> None:
+            state['truth'] = msgs.msg_to_truth(m)
+
+        def on_fault(m: Float32MultiArray) -> None:
+            state['faults'] = msgs.msg_to_fault_frequency(m).as_dict()
+
+        def on_diag(m: DiagnosticArray) -> None:
+            for s in m.status:
+                if s.name.endswith(' bearing'):
+                    state['diag'][s.name.split(': ', 1)[-1]] = (
+                        _level(s), s.message, {kv.key: kv.value for kv in s.values})
+
+        probe.create_subscription(String, msgs.TRUTH_TOPIC, on_truth, 10)
+        probe.create_subscription(Float32MultiArray, msgs.FAULT_FREQUENCY_TOPIC, on_fault,
+                                  msgs.accel_qos(100))
+        probe.create_subscription(DiagnosticArray, msgs.DIAGNOSTICS_TOPIC, on_diag, 10)
+        print(f'demo: {args.model} model, front bearing {args.fault}, {args.duration:g} s '
+              f'simulated at {args.speedup:g}x real time', file=out, flush=True)
+        start = time.monotonic()
+        next_line = start + 1.0
+        fs = sim.rig().sample_rate_hz or 1.0
+        block = sim.get_parameter('block_samples').value
+        while sim.blocks_published * block / fs < args.duration:
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() >= next_line:
+                next_line += 1.0
+                t_sim = sim.blocks_published * block / fs
+                parts = [f'{b}: {v[0]} {v[1]}' for b, v in sorted(state['diag'].items())]
+                print(f'  t={t_sim:5.1f} s  ' + ('  |  '.join(parts) or 'waiting for diagnosis'),
+                      file=out, flush=True)
+        # let the last window through the chain and one more /diagnostics go out
+        end = time.monotonic() + 1.5
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        nodes[2].publish_diagnostics()
+        end = time.monotonic() + 0.3
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print('demo: interrupted', file=sys.stderr)
+        return 130
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return _report(args, state, out)
+
+
+def _report(args: argparse.Namespace, state: dict[str, Any], out: Any) -> int:
+    truth = state['truth'] or {}
+    front_truth = truth.get('bearings', {}).get('front', {})
+    expected_hz = front_truth.get('fault_hz')
+    front = (state['faults'] or {}).get('front', {})
+    detected = front.get('detected_hz', math.nan)
+    detected_hz = None if detected is None or math.isnan(detected) else float(detected)
+    diag = state['diag']
+    levels = [v[0] for v in diag.values()]
+    rank = ['OK', 'WARN', 'ERROR', 'STALE']
+    status = max(levels, key=rank.index) if levels else 'STALE'
+    front_diag = diag.get('front bearing', ('STALE', 'no diagnosis received', {}))
+    fault = front_diag[2].get('fault', 'none')
+    ok = fault == args.fault
+    exp_txt = f'{expected_hz:.2f} Hz' if expected_hz is not None else '-'
+    det_txt = f'{detected_hz:.2f} Hz' if detected_hz is not None else '-'
+    err = ''
+    if expected_hz is not None and detected_hz is not None:
+        err = f' (error {100.0 * (detected_hz - expected_hz) / expected_hz:+.2f} %)'
+    print(f'front bearing: detected {fault} at {det_txt}, expected {args.fault} at '
+          f'{exp_txt}{err}; status {status} -> {"correct" if ok else "WRONG"}', file=out)
+    for name, (lvl, text, _) in sorted(diag.items()):
+        print(f'  {name}: {lvl}: {text}', file=out)
+    if args.json:
+        print(json.dumps({'fault': fault, 'detected_hz': detected_hz,
+                          'expected_hz': expected_hz, 'status': status,
+                          'expected_fault': args.fault, 'model': args.model}))
+    return 0 if ok else 1
