@@ -34,7 +34,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ['N_STATE', 'G_PARAMS', 'B_PARAMS', 'KIND_CODE', 'run_contact']
+__all__ = ['G_PARAMS', 'B_PARAMS', 'KIND_CODE', 'n_state', 'run_contact']
 
 KIND_CODE = {'none': 0, 'outer_race': 1, 'inner_race': 2, 'ball': 3}
 
@@ -43,9 +43,16 @@ G_PARAMS = ('m_c', 'k_half', 'c_rot', 'f_ext', 'gravity', 'f0', 'omega_s')
 #: per-bearing parameter vector layout
 B_PARAMS = ('k_ball', 'half_clearance', 'kind', 'theta_b', 'theta_in', 'depth', 'centre',
             'm_j', 'm_p', 'k_p', 'c_p', 'm_r', 'k_r', 'c_r', 'c_b', 'omega_cage', 'omega_spin')
-#: state: centre x,y,vx,vy; per bearing 12 (journal, pedestal, resonator: x,y,vx,vy);
-#: shaft angle; cage angle x2; ball spin angle x2; time index carried as float.
-N_STATE = 4 + 2 * 12 + 1 + 2 + 2
+
+
+def n_state(n_bearings: int = 2) -> int:
+    """Length of the state vector.
+
+    Layout: rotor centre x, y, vx, vy; per bearing 12 values (journal,
+    pedestal, resonator: x, y, vx, vy); shaft angle; one cage angle and one
+    ball spin angle per bearing.
+    """
+    return 4 + 13 * n_bearings + 1 + n_bearings
 
 _TWO_PI = 2.0 * math.pi
 
@@ -71,20 +78,22 @@ def run_contact(state, n_out, n_sub, dt, gp, bp, alpha, slip, out):
 
     Parameters
     ----------
-    state : float64[N_STATE]
+    state : float64[n_state(B)]
         Carried between calls (modified in place).
     n_out, n_sub : int
         Output samples to produce; integration steps per output sample.
     dt : float
         Integration step, s.
     gp : float64[len(G_PARAMS)]
-    bp : float64[2, len(B_PARAMS)]
-    alpha : float64[2, Z]
+    bp : float64[B, len(B_PARAMS)]
+        One row per bearing (the simulator uses B = 2: front, rear; other
+        counts only serve the cost benchmark).
+    alpha : float64[B, Z]
         Ball angular offsets in the cage (2 pi j / Z plus the pocket jitter), rad.
-    slip : float64[2, n_out]
+    slip : float64[B, n_out]
         Cage slip fraction per output sample and bearing.
-    out : float64[4, n_out]
-        Sensor accelerations s1..s4, m/s^2 (written).
+    out : float64[2 B, n_out]
+        Sensor accelerations s1..s4 (two per bearing), m/s^2 (written).
 
     Returns
     -------
@@ -95,20 +104,24 @@ def run_contact(state, n_out, n_sub, dt, gp, bp, alpha, slip, out):
     m_c, k_half, c_rot, f_ext, grav, f0, omega_s = gp[0], gp[1], gp[2], gp[3], gp[4], gp[5], \
         gp[6]
     z = alpha.shape[1]
+    nb = bp.shape[0]
+    i_shaft = 4 + 12 * nb
+    i_cage = i_shaft + 1
+    i_spin = i_cage + nb
     ca = np.cos(alpha)
     sa = np.sin(alpha)
     inv_sqrt2 = 1.0 / math.sqrt(2.0)
-    acc = np.zeros(4)
-    fbx = np.zeros(2)
-    fby = np.zeros(2)
+    acc = np.zeros(2 * nb)
+    fbx = np.zeros(nb)
+    fby = np.zeros(nb)
     for n in range(n_out):
         for _ in range(n_sub):
             xc, yc, vxc, vyc = state[0], state[1], state[2], state[3]
-            th_s = state[28]
+            th_s = state[i_shaft]
             # rotor centre: external load + gravity + unbalance (Eq. 1 right-hand side)
             fcx = f0 * math.sin(th_s)
             fcy = f_ext + f0 * math.cos(th_s) + m_c * grav
-            for b in range(2):
+            for b in range(nb):
                 o = 4 + 12 * b
                 xj, yj, vxj, vyj = state[o], state[o + 1], state[o + 2], state[o + 3]
                 xp, yp, vxp, vyp = state[o + 4], state[o + 5], state[o + 6], state[o + 7]
@@ -121,7 +134,7 @@ def run_contact(state, n_out, n_sub, dt, gp, bp, alpha, slip, out):
                 # ball forces, summed over the balls (Eq. 9-10 with the dynamic displacement)
                 ux = xj - xp
                 uy = yj - yp
-                th_c = state[29 + b]
+                th_c = state[i_cage + b]
                 cc = math.cos(th_c)
                 sc = math.sin(th_c)
                 kind = int(p[2])
@@ -141,7 +154,7 @@ def run_contact(state, n_out, n_sub, dt, gp, bp, alpha, slip, out):
                         g = _wrap(th_c + alpha[b, j] - centre + half_b)
                         d -= _drop(g, p[3], p[4], p[5])
                     elif kind == 3 and j == 0:
-                        spin = state[31 + b] - centre
+                        spin = state[i_spin + b] - centre
                         d -= _drop(_wrap(spin + half_b), p[3], p[4], p[5])
                         d -= _drop(_wrap(spin - math.pi + half_b), p[3], p[4], p[5])
                     if d > 0.0:
@@ -181,24 +194,24 @@ def run_contact(state, n_out, n_sub, dt, gp, bp, alpha, slip, out):
                 state[o + 9] = yr + dt * vyr
                 acc[2 * b] = axr
                 acc[2 * b + 1] = ayr
-                state[29 + b] = (th_c + dt * p[15] * (1.0 - slip[b, n])) % _TWO_PI
-                state[31 + b] = (state[31 + b] + dt * p[16] * (1.0 - slip[b, n])) % _TWO_PI
+                state[i_cage + b] = (th_c + dt * p[15] * (1.0 - slip[b, n])) % _TWO_PI
+                state[i_spin + b] = (state[i_spin + b] + dt * p[16] * (1.0 - slip[b, n])) \
+                    % _TWO_PI
             vxc += dt * fcx / m_c
             vyc += dt * fcy / m_c
             state[2], state[3] = vxc, vyc
             state[0] = xc + dt * vxc
             state[1] = yc + dt * vyc
-            state[28] = (th_s + dt * omega_s) % _TWO_PI
+            state[i_shaft] = (th_s + dt * omega_s) % _TWO_PI
         ok = True
-        for i in range(28):
+        for i in range(i_shaft):
             v = state[i]
             if not (abs(v) < 1e3):  # also false for NaN
                 ok = False
         if not ok:
             return 1 + n
         # sensors: resonator acceleration along +45 deg / -45 deg from the load direction
-        out[0, n] = (acc[0] + acc[1]) * inv_sqrt2
-        out[1, n] = (-acc[0] + acc[1]) * inv_sqrt2
-        out[2, n] = (acc[2] + acc[3]) * inv_sqrt2
-        out[3, n] = (-acc[2] + acc[3]) * inv_sqrt2
+        for b in range(nb):
+            out[2 * b, n] = (acc[2 * b] + acc[2 * b + 1]) * inv_sqrt2
+            out[2 * b + 1, n] = (-acc[2 * b] + acc[2 * b + 1]) * inv_sqrt2
     return 0

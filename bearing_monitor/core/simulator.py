@@ -404,7 +404,7 @@ class Simulator:
         self._bp = bp
         self._alpha = alpha
         # start from the quasi-static equilibrium so that the pre-roll only settles details
-        state = np.zeros(_contact.N_STATE)
+        state = np.zeros(_contact.n_state(2))
         w_bearing = 0.5 * (c.radial_load_n + m_c * GRAVITY) + c.journal_mass_kg * GRAVITY
         ld = load_distribution(g, radial_load_n=w_bearing, clearance_m=c.radial_clearance_m,
                                stiffness_n_m15=k_ball)
