@@ -553,8 +553,6 @@ def read_recording(path: str | os.PathLike, *, strict: bool = True):
     InputError
         See :func:`read_stream`; also sequence gaps and inconsistent blocks.
     """
-    from bearing_monitor.recording import Recording
-
     stream = read_stream(path, strict=strict)
     blocks = sorted(stream.blocks, key=lambda b: b.seq)
     first = blocks[0]
@@ -568,6 +566,8 @@ def read_recording(path: str | os.PathLike, *, strict: bool = True):
             msg = (f'{stream.path}: accel blocks {prev.seq + 1}..{blk.seq - 1} are missing '
                    f'(sequence jumps from {prev.seq} to {blk.seq})')
             raise InputError(msg)
+    from bearing_monitor.recording import Recording
+
     data = np.concatenate([b.data for b in blocks], axis=1)
     rig = stream.rig
     bearings = {name: {'preset': spec['preset'], 'channels': list(spec['channels'])}

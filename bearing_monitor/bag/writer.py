@@ -319,6 +319,13 @@ class BagWriter:
                 and timestamp_ns - current.start_ns >= self.split_ns):
             self.split()
             current = self._files[-1]
+        # Close the chunk before a message that is flush_interval past the
+        # last flush, so that a chunk spans less than flush_interval of bag time.
+        if self._last_flush_ns is None:
+            self._last_flush_ns = timestamp_ns
+        elif timestamp_ns - self._last_flush_ns >= self.flush_ns:
+            self.flush()
+            self._last_flush_ns = timestamp_ns
         assert self._writer is not None
         self._writer.add_message(self._channel_ids[topic], log_time=timestamp_ns,
                                  data=bytes(data), publish_time=timestamp_ns)
@@ -329,11 +336,6 @@ class BagWriter:
                                                                              timestamp_ns)
         current.end_ns = timestamp_ns if current.end_ns is None else max(current.end_ns,
                                                                          timestamp_ns)
-        if self._last_flush_ns is None:
-            self._last_flush_ns = timestamp_ns
-        elif timestamp_ns - self._last_flush_ns >= self.flush_ns:
-            self.flush()
-            self._last_flush_ns = timestamp_ns
 
     def flush(self) -> None:
         """Close the open chunk and hand everything written so far to the OS."""
