@@ -56,3 +56,31 @@ def test_paper_mode_vertical_spectrum_has_the_papers_lines():
 def test_paper_mode_rejects_non_outer_defects():
     with pytest.raises(ValueError, match="front_defect: paper mode .* 'inner_race'"):
         SimulatorConfig(model='paper', front_defect='inner_race')
+
+
+def test_paper_command_writes_figures_and_summary(tmp_path):
+    from bearing_monitor.cli import main
+
+    out = tmp_path / 'paper'
+    assert main(['paper', '--out', str(out), '--duration-s', '1.0']) == 0
+    summary = __import__('json').loads((out / 'summary.json').read_text())
+    assert_allclose([summary[k] for k in ('bpfo_hz', 'bpfi_hz', 'bsf_hz', 'ftf_hz')],
+                    [89.44, 135.56, 58.43, 9.94], atol=0.01)
+    assert_allclose(summary['stiffness_period_s'], 0.01118, atol=5e-6)
+    for key in ('horizontal', 'vertical'):
+        r2 = summary['r2_by_order'][key]
+        assert len(r2) == 8 and np.all(np.diff(r2) >= -1e-12)
+    assert_allclose(sorted(summary['spectrum_peaks_hz'][:4]), [25.0, 89.44, 178.89, 268.33],
+                    atol=1.0)
+    assert abs(summary['envelope_peak_hz'] - summary['slipped_bpfo_hz']) \
+        <= 0.01 * summary['slipped_bpfo_hz']
+    assert {p.name for p in out.glob('*.png')} == {
+        'stiffness_fourier.png', 'r2_by_order.png', 'vertical_response.png',
+        'vertical_spectrum.png', 'envelope_spectrum.png'}
+
+
+def test_paper_command_rejects_bad_duration(tmp_path, capsys):
+    from bearing_monitor.cli import main
+
+    assert main(['paper', '--out', str(tmp_path), '--duration-s', 'nan']) == 2
+    assert '--duration-s must be finite' in capsys.readouterr().err

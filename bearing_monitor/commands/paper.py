@@ -1,0 +1,207 @@
+"""``bearing-monitor paper --out DIR``: reproduce the paper's figures and numbers.
+
+Writes PNG figures (time-varying stiffness with its Fourier fits, R^2 per
+order against the paper's Table 3, the paper-mode vertical response and its
+spectrum with the 25 / 89.4 / 178.9 / 268.3 Hz lines marked, a contact-mode
+envelope spectrum) and ``DIR/summary.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+
+import numpy as np
+from scipy import signal
+
+from bearing_monitor.core.bearing import bearing_preset
+from bearing_monitor.core.defects import defect_profile
+from bearing_monitor.core.fourier import fit_fourier, r2_by_order
+from bearing_monitor.core.hertz import ball_stiffness
+from bearing_monitor.core.loads import time_varying_stiffness
+from bearing_monitor.core.rotor import GRAVITY, RotorParameters
+from bearing_monitor.core.simulator import Simulator, SimulatorConfig
+from bearing_monitor.errors import InputError
+
+#: The paper's Table 3 (R^2 of the 1st..8th order fits).
+PAPER_R2 = {
+    'horizontal': [0.6462, 0.8902, 0.9154, 0.9524, 0.9587, 0.9715, 0.9801, 0.9907],
+    'vertical': [0.9674, 0.9740, 0.9744, 0.9849, 0.9849, 0.9849, 0.9926, 0.9926],
+}
+ENVELOPE_BAND_HZ = (2000.0, 4500.0)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``bearing-monitor paper``."""
+    parser.add_argument('--out', required=True, type=pathlib.Path,
+                        help='output directory (created if missing)')
+    parser.add_argument('--duration-s', type=float, default=2.0,
+                        help='simulated duration of each response, s (default 2.0, >= 0.5)')
+    parser.add_argument('--seed', type=int, default=0, help='noise seed of the contact run')
+
+
+def _peaks(f: np.ndarray, spec: np.ndarray, lo: float, hi: float, n: int) -> list[float]:
+    idx, _ = signal.find_peaks(spec)
+    idx = idx[(f[idx] > lo) & (f[idx] < hi)]
+    idx = idx[np.argsort(spec[idx])[::-1][:n]]
+    return [float(round(f[i], 3)) for i in idx]
+
+
+def envelope_spectrum(x: np.ndarray, *, fs_hz: float,
+                      band_hz: tuple[float, float] = ENVELOPE_BAND_HZ
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Squared-envelope spectrum in a fixed band (Randall & Antoni 2011), for the figure."""
+    sos = signal.butter(4, band_hz, 'bandpass', fs=fs_hz, output='sos')
+    env = np.abs(signal.hilbert(signal.sosfiltfilt(sos, x))) ** 2
+    env -= env.mean()
+    spec = 2.0 * np.abs(np.fft.rfft(env * np.hanning(env.size))) / (0.5 * env.size)
+    return np.fft.rfftfreq(env.size, 1.0 / fs_hz), spec
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute everything, write the figures and summary.json; returns 0."""
+    out: pathlib.Path = args.out
+    if out.exists() and not out.is_dir():
+        msg = f'--out {str(out)!r} exists and is not a directory'
+        raise InputError(msg)
+    if not math.isfinite(args.duration_s) or args.duration_s < 0.5:
+        msg = f'--duration-s must be finite and >= 0.5 (got {args.duration_s!r})'
+        raise InputError(msg)
+    out.mkdir(parents=True, exist_ok=True)
+
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    shaft_hz = 25.0
+    cfg = SimulatorConfig(model='paper', slip_percent=0.0, slip_fluctuation_percent=0.0,
+                          noise_std_m_s2=0.0)
+    geom = bearing_preset(cfg.bearing)
+    freqs = geom.frequencies(shaft_hz)
+    rotor = RotorParameters()
+    load = 0.5 * (cfg.radial_load_n + rotor.mass_kg * GRAVITY)
+    defect = cfg.defect('front')
+
+    # ---- stiffness over one ball passage and its Fourier fits (Fig. 6-7, Table 3)
+    tv = time_varying_stiffness(geom, shaft_hz=shaft_hz, radial_load_n=load,
+                                clearance_m=cfg.radial_clearance_m, defect=defect)
+    r2 = {'horizontal': r2_by_order(tv.time_s, tv.stiffness_x_n_m,
+                                    fundamental_hz=tv.fundamental_hz),
+          'vertical': r2_by_order(tv.time_s, tv.stiffness_y_n_m,
+                                  fundamental_hz=tv.fundamental_hz)}
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for ax, key, k in zip(axes, ('horizontal', 'vertical'),
+                          (tv.stiffness_x_n_m, tv.stiffness_y_n_m)):
+        ax.plot(tv.time_s * 1e3, k, 'k.', ms=2, label='quasi-static (Eq. 14)')
+        for order in (1, 4, 8):
+            fit = fit_fourier(tv.time_s, k, fundamental_hz=tv.fundamental_hz, order=order)
+            ax.plot(tv.time_s * 1e3, fit(tv.time_s), label=f'order {order}, R²={fit.r2:.4f}')
+        ax.set_ylabel(f'K_{key[0]} [N/m]')
+        ax.set_title(f'{key} stiffness, 6206, {load:.0f} N, G_r = '
+                     f'{cfg.radial_clearance_m * 1e6:.0f} µm, 2 x 1.5 mm outer defect')
+        ax.legend(fontsize=7)
+    axes[-1].set_xlabel('time [ms] (one ball passage = 1/BPFO)')
+    fig.tight_layout()
+    fig.savefig(out / 'stiffness_fourier.png', dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    orders = np.arange(1, 9)
+    for key, style in (('horizontal', 'o-'), ('vertical', 's-')):
+        ax.plot(orders, r2[key], style, label=f'{key} (this model)')
+        ax.plot(orders, PAPER_R2[key], style, mfc='none', alpha=0.5, label=f'{key} (Table 3)')
+    ax.set_xlabel('Fourier order')
+    ax.set_ylabel('R²')
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / 'r2_by_order.png', dpi=120)
+    plt.close(fig)
+
+    # ---- paper-mode vertical response and spectrum (Fig. 8-9)
+    sim = Simulator(cfg)
+    n = int(round(args.duration_s * cfg.sample_rate_hz))
+    sim.generate(n)
+    y = sim.last_displacement_m[1]
+    t = np.arange(n) / cfg.sample_rate_hz
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t, y * 1e6, lw=0.6)
+    ax.set_xlabel('time [s]')
+    ax.set_ylabel('vertical displacement [µm]')
+    ax.set_title('paper mode (Eq. 17): front journal, vertical')
+    fig.tight_layout()
+    fig.savefig(out / 'vertical_response.png', dpi=120)
+    plt.close(fig)
+
+    yd = y - y.mean()
+    spec = 2.0 * np.abs(np.fft.rfft(yd * np.hanning(n))) / (0.5 * n)
+    f = np.fft.rfftfreq(n, 1.0 / cfg.sample_rate_hz)
+    peaks = _peaks(f, spec, 5.0, 300.0, 6)
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    sel = f <= 400
+    ax.semilogy(f[sel], spec[sel] * 1e6, lw=0.7)
+    for hz in (shaft_hz, freqs.bpfo_hz, 2 * freqs.bpfo_hz, 3 * freqs.bpfo_hz):
+        ax.axvline(hz, color='r', ls='--', lw=0.6)
+        ax.text(hz, ax.get_ylim()[1], f'{hz:.1f}', color='r', fontsize=7, ha='center',
+                va='top')
+    ax.set_xlabel('frequency [Hz]')
+    ax.set_ylabel('amplitude [µm]')
+    ax.set_title('vertical spectrum, paper mode (25 Hz, BPFO and harmonics marked)')
+    fig.tight_layout()
+    fig.savefig(out / 'vertical_spectrum.png', dpi=120)
+    plt.close(fig)
+
+    # ---- contact-mode envelope spectrum (Fig. 13, sensor 1)
+    csim = Simulator(SimulatorConfig(seed=args.seed))
+    x = csim.generate(n)
+    fe, env = envelope_spectrum(x[0], fs_hz=csim.sample_rate_hz)
+    selp = (fe >= 5.0) & (fe <= 500.0)
+    env_peak = float(fe[selp][np.argmax(env[selp])])
+    truth = csim.ground_truth()['bearings']['front']
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    sel = fe <= 500
+    ax.plot(fe[sel], env[sel], lw=0.7)
+    for k in (1, 2, 3, 4):
+        ax.axvline(k * truth['bpfo_hz'], color='r', ls='--', lw=0.6)
+    ax.set_xlabel('frequency [Hz]')
+    ax.set_ylabel('squared envelope [(m/s²)²]')
+    ax.set_title(f'contact mode, sensor 1, band {ENVELOPE_BAND_HZ[0]:.0f}-'
+                 f'{ENVELOPE_BAND_HZ[1]:.0f} Hz: peak {env_peak:.1f} Hz '
+                 f'(slipped BPFO {truth["bpfo_hz"]:.2f} Hz)')
+    fig.tight_layout()
+    fig.savefig(out / 'envelope_spectrum.png', dpi=120)
+    plt.close(fig)
+
+    summary = {
+        'bearing': geom.name,
+        'shaft_hz': shaft_hz,
+        'bpfo_hz': freqs.bpfo_hz,
+        'bpfi_hz': freqs.bpfi_hz,
+        'bsf_hz': freqs.bsf_hz,
+        'ftf_hz': freqs.ftf_hz,
+        'stiffness_period_s': geom.stiffness_period_s(shaft_hz),
+        'r2_by_order': r2,
+        'r2_by_order_paper_table3': PAPER_R2,
+        'spectrum_peaks_hz': peaks,
+        'spectrum_range_hz': [5.0, 300.0],
+        'envelope_peak_hz': env_peak,
+        'envelope_band_hz': list(ENVELOPE_BAND_HZ),
+        'slipped_bpfo_hz': truth['bpfo_hz'],
+        'slip': truth['slip'],
+        'ball_stiffness_n_m15': ball_stiffness(geom).combined_n_m15,
+        'effective_defect_depth_m': defect_profile(geom, defect).effective_depth_m,
+        'rotor_bending_stiffness_n_m': rotor.bending_stiffness_n_m,
+        'unbalance_force_n': rotor.unbalance_force_n(shaft_hz),
+        'bearing_load_n': load,
+        'radial_clearance_m': cfg.radial_clearance_m,
+        'mean_stiffness_n_m': {'horizontal': float(tv.stiffness_x_n_m.mean()),
+                               'vertical': float(tv.stiffness_y_n_m.mean())},
+        'figures': sorted(p.name for p in out.glob('*.png')),
+    }
+    (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    print(f'wrote {len(summary["figures"])} figures and summary.json to {out}')
+    print(f'BPFO {freqs.bpfo_hz:.2f} Hz, spectrum peaks {peaks[:4]} Hz, envelope peak '
+          f'{env_peak:.1f} Hz (slipped BPFO {truth["bpfo_hz"]:.2f} Hz)')
+    return 0
