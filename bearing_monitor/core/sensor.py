@@ -1,0 +1,165 @@
+"""Sensor validation: reject a window before it can produce a spectrum on garbage.
+
+Checks, in order (the first that fails names the status):
+
+``too_short``  fewer samples than the requested frequency resolution needs
+``nan``        any NaN or +-Inf sample
+``flat``       a stuck or dead sensor (no variation, or almost every step zero)
+``clipped``    samples piled up at the extremes (amplifier/ADC saturation)
+``dc_step``    a jump of the local mean (cable fault, sensor bias shift)
+``ski_slope``  most power below a few Hz (overload recovery, integrator drift)
+
+The thresholds follow the usual data-validation practice of vibration
+monitoring systems (ISO 13374-2 data validation; Randall 2011, sec. 9.2 on
+"ski slope" spectra from overloaded piezoelectric sensors).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import scipy.fft
+
+__all__ = ['SENSOR_STATUSES', 'SensorCheckConfig', 'SensorCheck', 'check_sensor']
+
+SENSOR_STATUSES = ('ok', 'nan', 'flat', 'clipped', 'dc_step', 'ski_slope', 'too_short')
+
+
+@dataclass(frozen=True)
+class SensorCheckConfig:
+    """Thresholds of :func:`check_sensor`.
+
+    Parameters
+    ----------
+    min_samples : int
+        Absolute minimum window length, samples.
+    max_resolution_hz : float
+        Coarsest acceptable spectral resolution, Hz: a window must last at
+        least ``1 / max_resolution_hz`` s.
+    flat_fraction : float
+        Fraction of zero first differences at or above which a channel is flat.
+    clip_fraction : float
+        Fraction of samples sitting exactly at the extremes (in runs of two or
+        more) at or above which a channel is clipped.
+    dc_step_ratio : float
+        A jump of the mean between consecutive sixteenths of the window larger
+        than this many within-segment standard deviations is a DC step.
+    ski_slope_hz : float
+        Upper edge of the "ski slope" region, Hz.
+    ski_slope_fraction : float
+        Fraction of the AC power below ``ski_slope_hz`` at or above which the
+        spectrum is a ski slope.
+    """
+
+    min_samples: int = 256
+    max_resolution_hz: float = 2.0
+    flat_fraction: float = 0.95
+    clip_fraction: float = 1e-3
+    dc_step_ratio: float = 1.0
+    ski_slope_hz: float = 5.0
+    ski_slope_fraction: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.min_samples, int) or self.min_samples < 16:
+            msg = f'min_samples must be an integer >= 16 (got {self.min_samples!r})'
+            raise ValueError(msg)
+        for name in ('max_resolution_hz', 'dc_step_ratio', 'ski_slope_hz'):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                msg = f'{name} must be finite and > 0 (got {v!r})'
+                raise ValueError(msg)
+        for name in ('flat_fraction', 'clip_fraction', 'ski_slope_fraction'):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not 0.0 < v <= 1.0:
+                msg = f'{name} must be in (0, 1] (got {v!r})'
+                raise ValueError(msg)
+
+
+@dataclass(frozen=True)
+class SensorCheck:
+    """Outcome of :func:`check_sensor` for one channel.
+
+    Attributes
+    ----------
+    status : str
+        One of :data:`SENSOR_STATUSES`.
+    detail : str
+        Human sentence with the measured value ('' when ok).
+    """
+
+    status: str
+    detail: str
+
+    @property
+    def ok(self) -> bool:
+        """True when the channel may be analysed."""
+        return self.status == 'ok'
+
+
+def check_sensor(x: npt.ArrayLike, *, fs_hz: float,
+                 config: SensorCheckConfig = SensorCheckConfig()) -> SensorCheck:
+    """Validate one channel of samples.
+
+    Parameters
+    ----------
+    x : array_like, shape (N,)
+        Samples, any unit.
+    fs_hz : float
+        Sample rate, Hz.
+    config : SensorCheckConfig
+        Thresholds.
+
+    Returns
+    -------
+    SensorCheck
+        The first failed check, or ``ok``.
+    """
+    x = np.asarray(x, dtype=np.float64).ravel()
+    n = x.size
+    need = max(config.min_samples, int(math.ceil(fs_hz / config.max_resolution_hz)))
+    if n < need:
+        return SensorCheck('too_short', f'{n} samples, at least {need} needed for '
+                           f'{config.max_resolution_hz:g} Hz resolution at {fs_hz:g} Hz')
+    bad = ~np.isfinite(x)
+    if bad.any():
+        return SensorCheck('nan', f'{int(bad.sum())} of {n} samples are NaN or Inf')
+    d = np.diff(x)
+    zero = float(np.mean(d == 0.0))
+    ptp = float(x.max() - x.min())
+    scale = max(abs(float(x.max())), abs(float(x.min())), 1e-300)
+    if ptp <= 1e-12 * scale or ptp == 0.0 or zero >= config.flat_fraction:
+        return SensorCheck('flat', f'flat signal: peak-to-peak {ptp:.3g}, '
+                           f'{100 * zero:.1f} % of steps are zero')
+    tol = 1e-9 * ptp
+    at_hi = x >= x.max() - tol
+    at_lo = x <= x.min() + tol
+    ext = at_hi | at_lo
+    run = ext[1:] & ext[:-1]
+    in_run = np.zeros(n, dtype=bool)
+    in_run[1:] |= run
+    in_run[:-1] |= run
+    clipped = int(in_run.sum())
+    if clipped >= max(3, config.clip_fraction * n):
+        return SensorCheck('clipped', f'{clipped} of {n} samples stuck at the extremes '
+                           f'{x.min():.4g} / {x.max():.4g}')
+    m = 16
+    seg = n // m
+    segs = x[:seg * m].reshape(m, seg)
+    means = segs.mean(axis=1)
+    within = float(np.sqrt(np.mean(segs.var(axis=1))))
+    jump = float(np.max(np.abs(np.diff(means))))
+    if within <= 0 or jump > config.dc_step_ratio * within:
+        return SensorCheck('dc_step', f'mean jumps by {jump:.4g} between segments '
+                           f'({jump / max(within, 1e-300):.2f} x the within-segment std)')
+    spec = scipy.fft.rfft(x - x.mean())
+    p = spec.real ** 2 + spec.imag ** 2
+    k = int(math.floor(config.ski_slope_hz * n / fs_hz))
+    total = float(p[1:].sum())
+    low = float(p[1:k + 1].sum())
+    if total > 0 and low >= config.ski_slope_fraction * total:
+        return SensorCheck('ski_slope', f'{100 * low / total:.0f} % of the power lies below '
+                           f'{config.ski_slope_hz:g} Hz')
+    return SensorCheck('ok', '')
