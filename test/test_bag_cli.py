@@ -1,0 +1,197 @@
+"""Bag commands end to end: record/play over DDS, kill + repair, samples, import.
+
+ROS tests: each gets its own ROS_DOMAIN_ID (``ros_domain``); child processes
+run with ``sys.executable``, are stopped with SIGINT and waited on with a
+timeout.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from bearing_monitor.bag.reader import open_bag, read_stream
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+SAMPLES = REPO / 'bags'
+#: sample folder -> fault the front bearing has (ground truth of its simulator run)
+SAMPLE_FAULTS = {'paper_outer_race': 'outer_race', 'healthy': 'none',
+                 'inner_race': 'inner_race', 'ball': 'ball'}
+
+
+def _cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-m', 'bearing_monitor.cli', *args],
+                          capture_output=True, text=True, timeout=timeout, cwd=REPO)
+
+
+class _Child:
+    """A child process whose stderr is collected by a thread (no pipe can fill up)."""
+
+    def __init__(self, *args: str) -> None:
+        self.proc = subprocess.Popen([sys.executable, *args], stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True, cwd=REPO)
+        self.err: list[str] = []
+        self.out: list[str] = []
+        self._threads = [threading.Thread(target=self._pump, args=(self.proc.stderr, self.err),
+                                          daemon=True),
+                         threading.Thread(target=self._pump, args=(self.proc.stdout, self.out),
+                                          daemon=True)]
+        for t in self._threads:
+            t.start()
+
+    @staticmethod
+    def _pump(stream, sink: list[str]) -> None:
+        for line in stream:
+            sink.append(line)
+
+    def wait_for(self, needle: str, timeout: float) -> None:
+        """Wait until ``needle`` appears on the child's stderr."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(needle in line for line in self.err):
+                return
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.05)
+        pytest.fail(f'{needle!r} not printed by {self.proc.args} within {timeout} s: '
+                    f'{"".join(self.err)[-2000:]}')
+
+    def stop(self, timeout: float = 15.0) -> tuple[str, str]:
+        """SIGINT, then wait; returns (stdout, stderr)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        try:
+            self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(timeout=5)
+            pytest.fail(f'{self.proc.args} did not stop on SIGINT within {timeout} s')
+        for t in self._threads:
+            t.join(timeout=5)
+        return ''.join(self.out), ''.join(self.err)
+
+
+# ------------------------------------------------------------------ SIGKILL + repair
+
+@pytest.mark.timeout(90)
+def test_sigkill_then_repair_loses_at_most_one_second(ros_domain: int,
+                                                      tmp_path: pathlib.Path) -> None:
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    rate_hz = 20.0
+    out = tmp_path / 'killed'
+    rec = _Child('-m', 'bearing_monitor.cli', 'record', str(out), '--topics', '/count')
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    published = 0
+    try:
+        node = rclpy.create_node('counter', context=ctx)
+        pub = node.create_publisher(String, '/count',
+                                    QoSProfile(depth=100,
+                                               reliability=ReliabilityPolicy.RELIABLE))
+        rec.wait_for('subscribed to /count', timeout=30)
+        deadline = time.monotonic() + 20
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert pub.get_subscription_count() >= 1
+        start = time.monotonic()
+        while published < 80:  # 4 s at 20 Hz
+            due = start + published / rate_hz
+            time.sleep(max(0.0, due - time.monotonic()))
+            pub.publish(String(data=str(published)))
+            published += 1
+        rec.proc.send_signal(signal.SIGKILL)
+        rec.proc.wait(timeout=10)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+        rec.stop()
+    assert rec.proc.returncode == -signal.SIGKILL
+    assert not (out / 'metadata.yaml').exists()  # the killed recorder could not finish
+
+    result = _cli('bag', 'repair', str(out))
+    assert result.returncode == 0, result.stderr
+    assert 'repaired' in result.stdout
+    bag = open_bag(out)
+    values = [int(read_value(m)) for m in bag.messages()]
+    assert bag.problems == []
+    # A contiguous prefix of what was sent, missing at most the last second.
+    assert values == list(range(len(values)))
+    print(f'SIGKILL: {len(values)} of {published} messages recovered')
+    assert len(values) >= published - rate_hz
+    meta = (out / 'metadata.yaml').read_text()
+    assert f'message_count: {len(values)}' in meta
+
+
+def read_value(msg) -> str:
+    from bearing_monitor.bag.reader import deserialize
+
+    return deserialize(msg).data
+
+
+# ------------------------------------------------------------------ sample bags
+
+def _load_generator():
+    spec = importlib.util.spec_from_file_location('make_sample_bags',
+                                                  REPO / 'scripts' / 'make_sample_bags.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_sample_bags_regenerate_identically(tmp_path: pathlib.Path) -> None:
+    gen = _load_generator()
+    assert set(gen.SAMPLES) == set(SAMPLE_FAULTS)
+    assert any('outer' in name for name in gen.SAMPLES)
+    assert gen.main(['--out', str(tmp_path)]) == 0
+    for name in SAMPLE_FAULTS:
+        committed = SAMPLES / name
+        regenerated = tmp_path / name
+        files = sorted(p.name for p in committed.iterdir())
+        assert files == sorted([f'{name}_0.mcap', 'metadata.yaml'])
+        assert sorted(p.name for p in regenerated.iterdir()) == files
+        for f in files:
+            assert (committed / f).read_bytes() == (regenerated / f).read_bytes(), f'{name}/{f}'
+        size = sum(p.stat().st_size for p in committed.iterdir())
+        assert size < 2_000_000
+        stream = read_stream(committed)
+        seconds = sum(b.n_samples for b in stream.blocks) / stream.blocks[0].fs_hz
+        assert 2.0 <= seconds <= 5.0
+        assert stream.truth['bearings']['front']['defect'] == SAMPLE_FAULTS[name]
+
+
+def test_bag_info_prints_topics_counts_and_rig() -> None:
+    result = _cli('bag', 'info', str(SAMPLES / 'paper_outer_race'))
+    assert result.returncode == 0, result.stderr
+    text = result.stdout
+    assert 'Duration:      4.000 s' in text
+    assert '/bearing/accel' in text and 'std_msgs/msg/Float32MultiArray' in text
+    assert '40 msgs' in text
+    assert 'shaft_hz: 25.0' in text and '"preset": "6206"' in text
+    info = json.loads(_cli('bag', 'info', str(SAMPLES / 'healthy'), '--json').stdout)
+    assert {t['name']: t['count'] for t in info['topics']} == {
+        '/bearing/rig': 4, '/bearing/truth': 4, '/bearing/accel': 40}
+    assert info['version'] == 9 and info['problems'] == []
+    assert info['rig']['sample_rate_hz'] == 10000.0
+
+
+def test_cli_bad_input_is_one_line_exit_2(tmp_path: pathlib.Path) -> None:
+    result = _cli('bag', 'info', str(tmp_path / 'missing'))
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f'bearing-monitor bag: {tmp_path / "missing"}: no such bag (folder or .mcap file)']
+    result = _cli('play', str(SAMPLES / 'healthy'), '--rate', '0')
+    assert result.returncode == 2 and '--rate must be a positive number (got 0.0)' in result.stderr
+    result = _cli('record', str(tmp_path / 'r'), '--duration', '-1')
+    assert result.returncode == 2 and '--duration must be positive (got -1.0)' in result.stderr
