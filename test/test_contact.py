@@ -129,3 +129,14 @@ def test_divergence_raises_instead_of_nan():
     with pytest.raises(SimulationError, match='diverged'):
         sim = Simulator(SimulatorConfig(journal_mass_kg=0.001, preroll_s=0.0))
         sim.generate(2000)
+
+
+def test_defects_on_both_bearings_show_on_their_own_sensors():
+    sim, x = run(rear_defect='inner_race', rear_defect_length_m=1e-3)
+    gt = sim.ground_truth()['bearings']
+    f, e1 = envelope_spectrum(x[0])
+    sel = (f >= 5) & (f <= 500)
+    assert abs(f[sel][np.argmax(e1[sel])] - gt['front']['fault_hz']) <= 0.01 * 88.1
+    _, e3 = envelope_spectrum(x[2])
+    assert standout(f, e3, gt['rear']['fault_hz']) > 15.0
+    assert standout(f, e3, gt['rear']['fault_hz']) > 2 * standout(f, e1, gt['rear']['fault_hz'])

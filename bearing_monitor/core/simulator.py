@@ -366,8 +366,8 @@ class Simulator:
                            p['k_rotor'], p['load'], p['f0'], p['omega_s'], p['omega_f'],
                            self._coef, out, disp)
         if status:
-            msg = (f'paper-mode integrator diverged at sample {self.samples_generated + status - 1}'
-                   f' (non-finite or exploding state)')
+            where = self.samples_generated + status - 1
+            msg = f'paper-mode integrator diverged at sample {where} (non-finite or huge state)'
             raise SimulationError(msg)
         self._step += n * self._n_sub
         return out, disp
@@ -472,7 +472,8 @@ class Simulator:
         out = np.empty((2, n))
         sigma = c.slip_fluctuation_percent / 100.0
         for b in range(2):
-            out[b] = self._slip + sigma * ((1.0 - w) * self._knots(b, k) + w * self._knots(b, k + 1))
+            knots = (1.0 - w) * self._knots(b, k) + w * self._knots(b, k + 1)
+            out[b] = self._slip + sigma * knots
         return out
 
     # ------------------------------------------------------------------ public
