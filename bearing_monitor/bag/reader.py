@@ -15,10 +15,12 @@ folder) and :func:`read_stream` are strict: any damage raises
 
 from __future__ import annotations
 
+import io
 import os
 import pathlib
 import re
 import struct
+import zlib
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Iterator
 
@@ -300,7 +302,7 @@ def _scan_file(path: pathlib.Path, problems: list[str],
     """
     from mcap.exceptions import McapError
     from mcap.records import Channel, Chunk, DataEnd, Footer, Message, MessageIndex, Schema
-    from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
+    from mcap.stream_reader import CRCValidationError, StreamReader
 
     try:
         size = path.stat().st_size
@@ -350,7 +352,7 @@ def _scan_file(path: pathlib.Path, problems: list[str],
             bad_chunk = False
             if isinstance(record, Chunk):
                 try:
-                    inner = breakup_chunk(record, validate_crc=True)
+                    inner = _chunk_records(record)
                 except CRCValidationError:
                     problems.append(
                         f'{path}: chunk {chunks + 1} (messages at {record.message_start_time}'
@@ -376,6 +378,12 @@ def _scan_file(path: pathlib.Path, problems: list[str],
                 elif isinstance(rec, Channel):
                     channels[rec.id] = _make_channel(rec, schemas)
                     channels_by_topic.setdefault(channels[rec.id].topic, channels[rec.id])
+                elif isinstance(rec, tuple):  # (channel_id, log_time, data) from a chunk
+                    ch = channels.get(rec[0])
+                    if ch is None:
+                        unknown_ids[rec[0]] = unknown_ids.get(rec[0], 0) + 1
+                        continue
+                    yield ch, rec[1], rec[2]
                 elif isinstance(rec, Message):
                     ch = channels.get(rec.channel_id)
                     if ch is None:
@@ -389,6 +397,54 @@ def _scan_file(path: pathlib.Path, problems: list[str],
         for cid, n in unknown_ids.items():
             problems.append(f'{path}: {n} message(s) on channel id {cid}, whose definition '
                             'is missing (it was in a corrupt part)')
+
+
+_MSG_HEADER = struct.Struct('<HIQQ')  # channel id, sequence, log time, publish time
+_RECORD_HEADER = struct.Struct('<BQ')  # opcode, length
+
+
+def _chunk_records(chunk: Any) -> list:
+    """Records of a chunk: Schema/Channel objects and (channel_id, log_time, data) tuples.
+
+    Decompresses and checks the CRC-32 as :func:`mcap.stream_reader.breakup_chunk`
+    does, then slices the message records directly (twice as fast as building
+    ``mcap`` Message objects, which matters at 10 kHz x 4 channels).
+
+    Raises
+    ------
+    mcap.stream_reader.CRCValidationError
+        The uncompressed data does not match the chunk's CRC.
+    """
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Channel, Schema
+    from mcap.stream_reader import CRCValidationError, get_chunk_data_stream
+
+    if chunk.compression == '':
+        data = bytes(chunk.data)
+        if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
+            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=zlib.crc32(data),
+                                     record=chunk)
+    else:
+        stream, _ = get_chunk_data_stream(chunk, validate_crc=True)
+        data = stream.read(chunk.uncompressed_size) if chunk.uncompressed_size else b''
+    out: list = []
+    pos, end = 0, len(data)
+    view = memoryview(data)
+    while pos + 9 <= end:
+        opcode, length = _RECORD_HEADER.unpack_from(data, pos)
+        body = pos + 9
+        stop = body + length
+        if stop > end:
+            msg = f'record of {length} bytes overruns its chunk'
+            raise ValueError(msg)
+        if opcode == 0x05:
+            channel_id, _, log_time, _ = _MSG_HEADER.unpack_from(data, body)
+            out.append((channel_id, log_time, bytes(view[body + 22:stop])))
+        elif opcode in (0x03, 0x04):
+            rs = ReadDataStream(io.BytesIO(data[body:stop]))
+            out.append(Schema.read(rs) if opcode == 0x03 else Channel.read(rs))
+        pos = stop
+    return out
 
 
 def _make_channel(rec: Any, schemas: dict[int, Any]) -> _Channel:
