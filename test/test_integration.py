@@ -1,0 +1,199 @@
+"""Cross-process integration over DDS: the three nodes as separate processes.
+
+Each node runs as ``sys.executable -m bearing_monitor.nodes.<node>`` in its own
+process on a private ROS domain; this test process only listens. Timing
+criteria are in simulated time (block stamps), which the simulator derives
+from the sample index, so the assertions do not depend on machine load.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+from typing import Callable
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import Float32MultiArray, String
+
+from bearing_monitor import msgs
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+SPEEDUP = 2.0  # simulated seconds per wall second: keeps scenarios short, nodes keep up
+LEVEL = {DiagnosticStatus.OK: 'OK', DiagnosticStatus.WARN: 'WARN',
+         DiagnosticStatus.ERROR: 'ERROR', DiagnosticStatus.STALE: 'STALE'}
+
+
+class Procs:
+    """Child node processes, stopped with SIGINT and waited on."""
+
+    def __init__(self, tmp: pathlib.Path) -> None:
+        self.tmp = tmp
+        self.procs: dict[str, subprocess.Popen] = {}
+
+    def start(self, module: str, *params: str) -> subprocess.Popen:
+        args = [sys.executable, '-m', f'bearing_monitor.nodes.{module}', '--ros-args']
+        for p in params:
+            args += ['-p', p]
+        log = open(self.tmp / f'{module}.log', 'w')  # noqa: SIM115 - closed by the child exit
+        env = dict(os.environ, PYTHONUNBUFFERED='1')
+        proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=env)
+        self.procs[module] = proc
+        return proc
+
+    def stop(self, module: str, sig: int = signal.SIGINT, timeout_s: float = 15.0) -> int:
+        proc = self.procs[module]
+        if proc.poll() is None:
+            proc.send_signal(sig)
+        try:
+            return proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.terminate()
+            try:
+                return proc.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                return proc.wait(timeout=5.0)
+
+    def log(self, module: str) -> str:
+        return (self.tmp / f'{module}.log').read_text()
+
+    def stop_all(self) -> dict[str, int]:
+        return {m: self.stop(m) for m in list(self.procs)}
+
+
+class Probe:
+    """Listener on the node set's outputs, in the test process."""
+
+    def __init__(self) -> None:
+        self.node = rclpy.create_node('integration_probe')
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.first_stamp: int | None = None
+        self.last_stamp: int | None = None
+        self.fs_hz = 0.0
+        self.truth: dict | None = None
+        self.faults: list[tuple[int, dict]] = []
+        #: (simulated time of the newest block, bearing, level, message, values)
+        self.statuses: list[tuple[float, str, str, str, dict]] = []
+        n = self.node
+        n.create_subscription(Float32MultiArray, msgs.ACCEL_TOPIC, self._on_block,
+                              msgs.accel_qos(100))
+        n.create_subscription(String, msgs.TRUTH_TOPIC, self._on_truth, 10)
+        n.create_subscription(Float32MultiArray, msgs.FAULT_FREQUENCY_TOPIC, self._on_fault,
+                              msgs.accel_qos(100))
+        n.create_subscription(DiagnosticArray, msgs.DIAGNOSTICS_TOPIC, self._on_diag, 50)
+
+    def _on_block(self, m: Float32MultiArray) -> None:
+        b = msgs.msg_to_accel(m)
+        if self.first_stamp is None:
+            # sample 0 of the stream: the first block's last sample minus N-1 samples
+            self.first_stamp = b.stamp_ns - int(round((b.n_samples - 1) * 1e9 / b.fs_hz))
+        self.last_stamp = b.stamp_ns
+        self.fs_hz = b.fs_hz
+
+    def _on_truth(self, m: String) -> None:
+        self.truth = msgs.msg_to_truth(m)
+
+    def _on_fault(self, m: Float32MultiArray) -> None:
+        f = msgs.msg_to_fault_frequency(m)
+        self.faults.append((f.stamp_ns, f.as_dict()))
+
+    def sim_time_s(self) -> float:
+        if self.first_stamp is None or self.last_stamp is None:
+            return 0.0
+        return (self.last_stamp - self.first_stamp) / 1e9
+
+    def _on_diag(self, m: DiagnosticArray) -> None:
+        for s in m.status:
+            if s.name.endswith(' bearing'):
+                bearing = s.name.split(': ', 1)[1].split(' ')[0]
+                self.statuses.append((self.sim_time_s(), bearing, LEVEL[s.level], s.message,
+                                      {kv.key: kv.value for kv in s.values}))
+
+    def spin_until(self, done: Callable[[], bool], timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while not done() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+        return done()
+
+    def first(self, bearing: str, levels: set[str]):
+        return next((s for s in self.statuses if s[1] == bearing and s[2] in levels), None)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def rig(ros_domain: int, tmp_path: pathlib.Path):
+    rclpy.init()
+    probe = Probe()
+    procs = Procs(tmp_path)
+    yield probe, procs
+    codes = procs.stop_all()
+    probe.close()
+    rclpy.try_shutdown()
+    bad = {m: c for m, c in codes.items() if c != 0}
+    assert not bad, f'nodes did not stop cleanly on SIGINT: {bad}\n' + '\n'.join(
+        procs.log(m) for m in bad)
+
+
+def _start_chain(procs: Procs, *sim_params: str) -> None:
+    procs.start('diagnosis_node')
+    procs.start('envelope_node')
+    procs.start('simulator_node', f'speedup:={SPEEDUP}', *sim_params)
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize('model', ['contact', 'paper'])
+def test_outer_race_detected_within_10_s(rig, model: str) -> None:
+    probe, procs = rig
+    _start_chain(procs, f'model:={model}', 'front_defect:=outer_race')
+    found = probe.spin_until(lambda: probe.first('front', {'WARN', 'ERROR'}) is not None
+                             and probe.truth is not None and probe.faults, 60.0)
+    assert found, f'no front WARN/ERROR; statuses {probe.statuses[-4:]}\n' + \
+        procs.log('envelope_node')[-2000:] + procs.log('diagnosis_node')[-2000:]
+    t_sim, _, level, message, values = probe.first('front', {'WARN', 'ERROR'})
+    assert t_sim <= 10.0, f'front bearing flagged only after {t_sim:.1f} s of signal'
+    assert message.startswith('outer race fault, ')
+    truth_hz = probe.truth['bearings']['front']['fault_hz']
+    assert truth_hz == pytest.approx(probe.truth['bearings']['front']['bpfo_hz'])
+    detected = [f['front']['detected_hz'] for _, f in probe.faults
+                if not math.isnan(f['front']['detected_hz'])]
+    assert detected, 'no detected fault frequency published'
+    assert abs(detected[-1] - truth_hz) / truth_hz < 0.005, (detected[-1], truth_hz)
+    assert abs(float(values['found_hz']) - truth_hz) / truth_hz < 0.005
+    assert float(values['expected_hz']) == pytest.approx(89.444, abs=0.01)  # kinematic BPFO
+    assert values['fault'] == 'outer_race' and values['sensor_status'] == 'ok'
+    assert values['severity_zone'] in {'A', 'B', 'C', 'D'}
+
+
+@pytest.mark.timeout(120)
+def test_healthy_stays_ok_then_stale_when_simulator_stops(rig) -> None:
+    probe, procs = rig
+    _start_chain(procs, 'model:=contact', 'front_defect:=none', 'rear_defect:=none')
+    assert probe.spin_until(lambda: probe.sim_time_s() >= 8.0, 60.0), 'stream did not run'
+    probe.spin_until(lambda: False, 1.5)  # one more /diagnostics after 8 s of signal
+    ok = [s for s in probe.statuses if s[2] == 'OK']
+    bad = [s for s in probe.statuses if s[2] in ('WARN', 'ERROR')]
+    assert not bad, f'healthy bearings flagged: {bad[:3]}'
+    assert {s[1] for s in ok} == {'front', 'rear'} and len(ok) >= 6
+    assert all(s[3].startswith('no fault') for s in ok)
+    # the simulator stops (SIGINT, clean exit) -> both bearings go STALE
+    assert procs.stop('simulator_node') == 0
+    n_before = len(probe.statuses)
+    assert probe.spin_until(lambda: {s[1] for s in probe.statuses[n_before:]
+                                     if s[2] == 'STALE'} == {'front', 'rear'}, 15.0)
+    stale = [s for s in probe.statuses[n_before:] if s[2] == 'STALE']
+    assert stale[0][3].startswith('no data for ')
+    # SIGTERM stops a node cleanly too
+    assert procs.stop('envelope_node', signal.SIGTERM) == 0
