@@ -85,7 +85,9 @@ class SimulatorConfig:
         Output sample rate, Hz.
     internal_rate_hz : float
         Minimum integration rate, Hz; the step is 1 / (n_sub sample_rate_hz)
-        with the smallest integer n_sub reaching it.
+        with the smallest integer n_sub reaching it. Contact mode raises it
+        when needed so that w dt <= 0.6 for the stiffest linearised mode
+        (heavy loads stiffen the Hertz contacts).
     resonance_hz, resonance_damping_ratio : float
         Sensor-side structural resonator (contact mode): frequency and damping
         ratio. Must stay below 0.4 sample_rate_hz.
@@ -271,8 +273,7 @@ class Simulator:
         self.last_displacement_m: npt.NDArray[np.float64] | None = None
         self._geometry = config.geometry
         self._slip = config.slip_percent / 100.0
-        self._n_sub = max(1, math.ceil(config.internal_rate_hz / config.sample_rate_hz - 1e-9))
-        self._dt = 1.0 / (config.sample_rate_hz * self._n_sub)
+        self._set_step(config.internal_rate_hz)
         self._rotor = RotorParameters(balance_grade_mm_s=config.balance_grade_mm_s,
                                       damping_ratio=config.rotor_damping_ratio)
         self._noise_cache: dict[int, npt.NDArray[np.float64]] = {}
@@ -281,6 +282,11 @@ class Simulator:
             self._setup_contact()
         else:
             self._setup_paper()
+
+    def _set_step(self, rate_hz: float) -> None:
+        fs = self.config.sample_rate_hz
+        self._n_sub = max(1, math.ceil(rate_hz / fs - 1e-9))
+        self._dt = 1.0 / (fs * self._n_sub)
 
     # ------------------------------------------------------------------ truth
     def _slipped(self) -> dict[str, float]:
@@ -409,6 +415,14 @@ class Simulator:
         ld = load_distribution(g, radial_load_n=w_bearing, clearance_m=c.radial_clearance_m,
                                stiffness_n_m15=k_ball)
         y_ped = w_bearing / c.pedestal_stiffness_n_m
+        # Step: keep w dt <= 0.6 (stability limit 2) for the stiffest linearised mode, so
+        # heavy loads (stiffer Hertz contacts) get a finer step automatically.
+        m_rel = 1.0 / c.journal_mass_kg + 1.0 / c.pedestal_mass_kg
+        omega_max = max(math.sqrt(ld.stiffness_y_n_m * m_rel),
+                        2.0 * math.pi * c.resonance_hz
+                        * math.sqrt(1.0 + c.resonator_mass_kg / c.pedestal_mass_kg),
+                        math.sqrt(c.pedestal_stiffness_n_m / c.pedestal_mass_kg))
+        self._set_step(max(c.internal_rate_hz, omega_max / 0.6))
         for b in range(2):
             o = 4 + 12 * b
             state[o + 1] = y_ped + ld.displacement_y_m
