@@ -1,0 +1,237 @@
+"""``bearing-monitor analyze PATH``: diagnose a recording offline.
+
+Loads the recording (:func:`bearing_monitor.recording.load_recording`),
+analyses every channel as one window with :func:`analyze_window`, and
+diagnoses each bearing of the recording from its own channels with
+:func:`diagnose`. The printed result is the bearing with the most confident
+fault call (or, when none is called, the most confident abstention); every
+channel's own result is under ``channels``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+
+import numpy as np
+
+from bearing_monitor.core.analysis import (AnalysisConfig, Diagnosis, WindowAnalysis,
+                                           analyze_window, diagnose)
+from bearing_monitor.core.bearing import PRESETS, bearing_preset
+from bearing_monitor.errors import InputError
+from bearing_monitor.recording import Recording, load_recording
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``bearing-monitor analyze``."""
+    parser.add_argument('path', metavar='PATH',
+                        help='.mat (CWRU), .csv/.txt/no extension (delimited text), .wav, '
+                             '.npy/.npz, or a bag directory')
+    parser.add_argument('--fs', type=float, default=None, metavar='HZ',
+                        help='sample rate, Hz (required where the file does not say)')
+    parser.add_argument('--rpm', type=float, default=None, metavar='RPM',
+                        help='shaft speed, rev/min (overrides the file)')
+    parser.add_argument('--bearing', default=None, metavar='PRESET',
+                        help=f'bearing preset ({", ".join(PRESETS)}); overrides the file')
+    parser.add_argument('--channel', default=None, metavar='NAME',
+                        help='DE|FE|BA for .mat, a column index for text, a name otherwise')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+    parser.add_argument('--report', default=None, metavar='DIR',
+                        help='write PNGs (signal, spectrum, kurtogram, envelope spectrum)')
+
+
+def _subset(analysis: WindowAnalysis, names: list[str]) -> WindowAnalysis:
+    return WindowAnalysis(channels=tuple(c for c in analysis.channels if c.name in names))
+
+
+def analyze_recording(rec: Recording, *, config: AnalysisConfig = AnalysisConfig()
+                      ) -> tuple[Diagnosis, WindowAnalysis, dict[str, Diagnosis]]:
+    """Analyse a whole recording and diagnose each of its bearings.
+
+    Returns
+    -------
+    best : Diagnosis
+        The bearing with the most confident fault call (or abstention), its
+        ``channels`` holding every channel of the recording.
+    analysis : WindowAnalysis
+        All channels.
+    per_bearing : dict
+        Diagnosis of each bearing group.
+
+    Raises
+    ------
+    InputError
+        No shaft speed, or a bearing group without a preset.
+    """
+    if rec.shaft_hz is None:
+        msg = f'{rec.source}: missing shaft speed (the file has none): pass --rpm RPM'
+        raise InputError(msg)
+    groups = rec.bearings or {'bearing': {'preset': None, 'channels': list(rec.channel_names)}}
+    geoms = {}
+    for name, spec in groups.items():
+        if not spec.get('preset'):
+            msg = f'{rec.source}: no bearing given for {name!r}: pass --bearing PRESET ' \
+                  f'(known: {", ".join(PRESETS)})'
+            raise InputError(msg)
+        try:
+            geoms[name] = bearing_preset(spec['preset'])
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
+    analysis = analyze_window(rec.data, fs_hz=rec.fs_hz, channel_names=rec.channel_names,
+                              config=config, units=rec.units)
+    per: dict[str, Diagnosis] = {}
+    for name, spec in groups.items():
+        chans = [c for c in spec['channels'] if c in rec.channel_names]
+        if chans:
+            per[name] = diagnose(_subset(analysis, chans), bearing=geoms[name],
+                                 shaft_hz=rec.shaft_hz)
+    if not per:
+        msg = f'{rec.source}: no channel belongs to a bearing ({groups})'
+        raise InputError(msg)
+
+    def rank(item: tuple[str, Diagnosis]) -> tuple[int, float]:
+        return (item[1].fault != 'none', item[1].confidence)
+
+    best_name, best = max(per.items(), key=rank)
+    channels = {}
+    for name, diag in per.items():
+        for ch, entry in diag.channels.items():
+            channels[ch] = dict(entry, bearing=name, preset=geoms[name].name)
+    best = Diagnosis(best.fault, best.frequency_hz, best.confidence, best.shaft_hz,
+                     best.band_hz, dict(best.severity, bearing=best_name), best.sensor_status,
+                     best.evidence, channels)
+    return best, analysis, per
+
+
+def _write_report(out: pathlib.Path, rec: Recording, analysis: WindowAnalysis,
+                  per: dict[str, Diagnosis]) -> list[pathlib.Path]:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    from bearing_monitor.core.bands import fault_bands
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        msg = f'--report {out}: cannot create the directory ({exc})'
+        raise InputError(msg) from None
+    chans = analysis.channels[:8]
+    n = len(chans)
+    paths = []
+    preset_of = {c: bearing_preset(spec['preset']) for spec in rec.bearings.values()
+                 if spec.get('preset') for c in spec['channels']}
+
+    def figure(name: str):
+        fig, axes = plt.subplots(n, 1, figsize=(10, 2.4 * n + 0.6), squeeze=False)
+        return fig, axes[:, 0], out / name
+
+    fig, axes, path = figure('signal.png')
+    t = np.arange(rec.data.shape[1]) / rec.fs_hz
+    for ax, ch in zip(axes, chans):
+        row = rec.data[rec.channel_names.index(ch.name)]
+        ax.plot(t, row, lw=0.4)
+        ax.set_ylabel(f'{ch.name} [{rec.units}]')
+        ax.set_title(f'{ch.name}: sensor {ch.sensor_status}, kurtosis {ch.kurtosis:.2f}',
+                     fontsize=9)
+    axes[-1].set_xlabel('time [s]')
+    paths.append(path)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+    fig, axes, path = figure('spectrum.png')
+    for ax, ch in zip(axes, chans):
+        f = np.arange(ch.spectrum.size) * ch.spectrum_df_hz
+        ax.semilogy(f, np.maximum(ch.spectrum, 1e-12), lw=0.5)
+        ax.set_ylabel(f'{ch.name} [{rec.units}]')
+    axes[-1].set_xlabel('frequency [Hz]')
+    paths.append(path)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+    fig, axes, path = figure('kurtogram.png')
+    for ax, ch in zip(axes, chans):
+        kg = ch.kurtogram
+        if kg is None:
+            ax.text(0.5, 0.5, f'{ch.name}: no kurtogram ({ch.sensor_status})',
+                    ha='center', transform=ax.transAxes)
+            continue
+        grid = kg.negentropy if kg.criterion == 'negentropy' and kg.negentropy else kg.kurtosis
+        img = _grid_image(grid)
+        im = ax.imshow(img, aspect='auto', origin='upper', interpolation='nearest',
+                       extent=(0, kg.fs_hz / 2, len(kg.levels) - 0.5, -0.5))
+        ax.set_yticks(range(len(kg.levels)), [f'{lv:.1f}' for lv in kg.levels], fontsize=7)
+        ax.axvspan(*kg.band_hz, fill=False, ec='w', lw=1.5)
+        ax.set_title(f'{ch.name}: {kg.criterion}, band {kg.band_hz[0]:.0f}-'
+                     f'{kg.band_hz[1]:.0f} Hz (level {kg.level:.1f})', fontsize=9)
+        ax.set_ylabel('level')
+        fig.colorbar(im, ax=ax)
+    axes[-1].set_xlabel('frequency [Hz]')
+    paths.append(path)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+    fig, axes, path = figure('envelope_spectrum.png')
+    colours = {'outer_race': 'tab:red', 'inner_race': 'tab:green', 'ball': 'tab:purple',
+               'cage': 'tab:orange'}
+    for ax, ch in zip(axes, chans):
+        f = np.arange(ch.envelope_spectrum.size) * ch.envelope_df_hz
+        ax.plot(f, ch.envelope_spectrum, lw=0.6, color='k')
+        geom = preset_of.get(ch.name)
+        if geom is not None and rec.shaft_hz:
+            for b in fault_bands(geom, rec.shaft_hz, harmonics=3, sidebands=0):
+                if b.hi_hz < f[-1]:
+                    ax.axvspan(b.lo_hz, b.hi_hz, color=colours[b.kind], alpha=0.25, lw=0)
+        ax.set_ylabel(ch.name)
+        ax.set_xlim(0, f[-1] if f.size else 1)
+        ax.set_title(f'{ch.name}: squared envelope spectrum, band {ch.band_hz[0]:.0f}-'
+                     f'{ch.band_hz[1]:.0f} Hz (red BPFO, green BPFI, purple 2xBSF, '
+                     'orange FTF)', fontsize=9)
+    axes[-1].set_xlabel('frequency [Hz]')
+    paths.append(path)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return paths
+
+
+def _grid_image(grid: tuple[np.ndarray, ...]) -> np.ndarray:
+    """Rows of a kurtogram grid stretched to a common width (NaN where excluded)."""
+    cols = max(len(g) for g in grid)
+    return np.vstack([g[np.minimum((np.arange(cols) * len(g)) // cols, len(g) - 1)]
+                      for g in grid])
+
+
+def _fmt(v: float | None, spec: str) -> str:
+    return '-' if v is None or (isinstance(v, float) and not math.isfinite(v)) else \
+        format(v, spec)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``bearing-monitor analyze``; 0 on success (bad input raises InputError)."""
+    rec = load_recording(args.path, fs_hz=args.fs, rpm=args.rpm, bearing=args.bearing,
+                         channel=args.channel)
+    best, analysis, per = analyze_recording(rec)
+    if args.report:
+        _write_report(pathlib.Path(args.report), rec, analysis, per)
+    if args.json:
+        print(json.dumps(best.to_json_dict()))
+        return 0
+    print(f'{rec.source}: {rec.data.shape[0]} channel(s), {rec.data.shape[1]} samples at '
+          f'{rec.fs_hz:g} Hz, shaft {rec.shaft_hz:.3f} Hz')
+    for name, diag in per.items():
+        print(f'  bearing {name}: {diag.fault} at {_fmt(diag.frequency_hz, ".2f")} Hz, '
+              f'confidence {diag.confidence:.2f}')
+    for ch, e in best.channels.items():
+        print(f'  channel {ch}: sensor {e["sensor_status"]}, {e["fault"]} '
+              f'({_fmt(e["frequency_hz"], ".2f")} Hz, confidence {e["confidence"]:.2f}), band '
+              f'{e["band_hz"][0]:.0f}-{e["band_hz"][1]:.0f} Hz, velocity '
+              f'{_fmt(e["velocity_rms_mm_s"], ".3f")} mm/s zone {e["iso_zone"] or "-"}')
+    print(f'result: {best.fault}' + (f' at {best.frequency_hz:.2f} Hz' if best.frequency_hz
+                                     else '') + f', confidence {best.confidence:.2f}')
+    return 0

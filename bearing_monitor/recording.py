@@ -1,0 +1,324 @@
+"""Load a vibration recording from a file into one in-memory form.
+
+Formats (docs/CONTRACTS.md section 2):
+
+``.mat``
+    CWRU Bearing Data Center files: ``X<rec>_DE_time`` / ``X<rec>_FE_time``
+    (/ ``_BA_time``) in g and ``X<rec>RPM``; 12 kHz unless ``fs_hz`` says.
+``.csv``, ``.txt`` or no extension
+    Delimited text, one column per channel (comma, tab or spaces), like the
+    IMS files; ``fs_hz`` required; values taken as g.
+``.wav``
+    Sample rate from the file; integer samples scaled to [-1, 1).
+``.npy`` / ``.npz``
+    An array (channels x samples, or samples x channels when taller than
+    wide); an ``.npz`` may also hold ``fs_hz``, ``shaft_hz`` or ``rpm``,
+    ``units`` and ``channel_names``.
+bag directory (holds ``metadata.yaml``)
+    Delegated to :func:`bearing_monitor.bag.reader.read_recording`.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from bearing_monitor.core.bearing import bearing_preset
+from bearing_monitor.errors import InputError
+
+__all__ = ['Recording', 'load_recording', 'CWRU_FS_HZ']
+
+#: Sample rate of the CWRU 12 kHz drive-end data set, Hz.
+CWRU_FS_HZ = 12000.0
+
+_CWRU_BEARINGS = {'DE': ('drive_end', '6205'), 'FE': ('fan_end', '6203')}
+
+
+@dataclass(frozen=True)
+class Recording:
+    """A multi-channel vibration recording.
+
+    Attributes
+    ----------
+    data : ndarray, shape (C, N)
+        Samples, float64.
+    fs_hz : float
+        Sample rate, Hz.
+    channel_names : tuple of str
+        C names.
+    units : str
+        ``'m/s^2'``, ``'g'``, or ``'unknown'`` (a .wav or bare array).
+    shaft_hz : float or None
+        Shaft speed when the file (or the caller) gives it, Hz.
+    bearings : dict
+        ``{name: {'preset': str or None, 'channels': [...]}}``.
+    source : str
+        File path.
+    """
+
+    data: npt.NDArray[np.float64]
+    fs_hz: float
+    channel_names: tuple[str, ...]
+    units: str
+    shaft_hz: float | None
+    bearings: dict[str, dict] = field(default_factory=dict)
+    source: str = ''
+
+
+def _positive_or_none(name: str, value: float | None) -> float | None:
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        msg = f'{name} must be a number (got {value!r})'
+        raise InputError(msg) from None
+    if not math.isfinite(v) or v <= 0:
+        msg = f'{name} must be finite and > 0 (got {value!r})'
+        raise InputError(msg)
+    return v
+
+
+def _load_mat(path: pathlib.Path, channel: str | None) -> tuple[npt.NDArray[np.float64],
+                                                                tuple[str, ...], float | None,
+                                                                dict]:
+    import scipy.io
+
+    try:
+        mat = scipy.io.loadmat(str(path))
+    except Exception as exc:  # scipy raises several unrelated types for a bad file
+        msg = f'{path}: not a readable MATLAB file ({exc})'
+        raise InputError(msg) from None
+    found: dict[str, npt.NDArray[np.float64]] = {}
+    rpm = None
+    for key, value in mat.items():
+        m = re.fullmatch(r'X(\d+)_(DE|FE|BA)_time', key)
+        if m:
+            found[m.group(2)] = np.asarray(value, dtype=np.float64).ravel()
+        elif re.fullmatch(r'X\d+RPM', key):
+            rpm = float(np.asarray(value).ravel()[0])
+    if not found:
+        msg = f'{path}: no X<rec>_DE_time / _FE_time variable (has {sorted(mat)})'
+        raise InputError(msg)
+    want = (channel or 'DE').upper()
+    if want not in found:
+        msg = f'{path}: channel {want!r} not in the file (have {sorted(found)})'
+        raise InputError(msg)
+    bearings = {}
+    if want in _CWRU_BEARINGS:
+        name, preset = _CWRU_BEARINGS[want]
+        bearings[name] = {'preset': preset, 'channels': [want]}
+    shaft = rpm / 60.0 if rpm else None
+    return found[want][None, :], (want,), shaft, bearings
+
+
+def _load_text(path: pathlib.Path, channel: str | None) -> tuple[npt.NDArray[np.float64],
+                                                                 tuple[str, ...]]:
+    try:
+        with open(path, encoding='utf-8', errors='strict') as fh:
+            head = fh.readline()
+    except (OSError, UnicodeDecodeError) as exc:
+        msg = f'{path}: not a readable text file ({exc})'
+        raise InputError(msg) from None
+    delimiter = ',' if ',' in head else ('\t' if '\t' in head else None)
+    cells = [c.strip() for c in (head.split(delimiter) if delimiter else head.split())]
+    try:
+        [float(c) for c in cells]
+        skip, names = 0, None
+    except ValueError:
+        skip, names = 1, cells
+    try:
+        arr = np.loadtxt(path, delimiter=delimiter, skiprows=skip, ndmin=2, dtype=np.float64)
+    except ValueError as exc:
+        msg = f'{path}: not numeric delimited text ({exc})'
+        raise InputError(msg) from None
+    if arr.size == 0:
+        msg = f'{path}: no samples'
+        raise InputError(msg)
+    data = arr.T
+    names = tuple(names) if names and len(names) == data.shape[0] else \
+        tuple(str(i) for i in range(data.shape[0]))
+    if channel is not None:
+        try:
+            idx = int(channel)
+        except ValueError:
+            if channel not in names:
+                msg = f'{path}: --channel must be a column index 0..{data.shape[0] - 1} ' \
+                      f'(got {channel!r})'
+                raise InputError(msg) from None
+            idx = names.index(channel)
+        if not 0 <= idx < data.shape[0]:
+            msg = f'{path}: column {idx} out of range (file has {data.shape[0]} columns)'
+            raise InputError(msg)
+        data, names = data[idx:idx + 1], (names[idx],)
+    return data, names
+
+
+def _pick(data: npt.NDArray[np.float64], names: tuple[str, ...], channel: str | None,
+          path: pathlib.Path) -> tuple[npt.NDArray[np.float64], tuple[str, ...]]:
+    if channel is None:
+        return data, names
+    if channel in names:
+        i = names.index(channel)
+    else:
+        try:
+            i = int(channel)
+        except ValueError:
+            msg = f'{path}: no channel {channel!r} (have {list(names)})'
+            raise InputError(msg) from None
+        if not 0 <= i < len(names):
+            msg = f'{path}: channel index {i} out of range (have {len(names)} channels)'
+            raise InputError(msg)
+    return data[i:i + 1], (names[i],)
+
+
+def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
+                   rpm: float | None = None, bearing: str | None = None,
+                   channel: str | None = None) -> Recording:
+    """Read a recording file (or bag directory).
+
+    Parameters
+    ----------
+    path : str or Path
+        File or bag directory.
+    fs_hz : float, optional
+        Sample rate, Hz; required for text and ``.npy`` files, overrides
+        the CWRU default of 12 kHz for ``.mat`` files.
+    rpm : float, optional
+        Shaft speed, rev/min; overrides the file's.
+    bearing : str, optional
+        Bearing preset for every channel (see
+        :data:`bearing_monitor.core.bearing.PRESETS`); overrides the file's.
+    channel : str, optional
+        ``DE`` / ``FE`` / ``BA`` for ``.mat``; a column index (or header
+        name) for text; a name or index otherwise.
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable file, unknown extension, missing sample
+        rate, unknown channel, bad numbers, unknown bearing preset.
+    """
+    p = pathlib.Path(path)
+    fs_hz = _positive_or_none('--fs', fs_hz)
+    rpm = _positive_or_none('--rpm', rpm)
+    if bearing is not None:
+        try:
+            preset = bearing_preset(bearing).name
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
+    else:
+        preset = None
+    if p.is_dir():
+        if not (p / 'metadata.yaml').is_file():
+            msg = f'{p}: a directory without metadata.yaml is not a bag'
+            raise InputError(msg)
+        from bearing_monitor.bag.reader import read_recording
+        rec = read_recording(p)
+        data, names = _pick(np.asarray(rec.data, dtype=np.float64),
+                            tuple(rec.channel_names), channel, p)
+        bearings = {k: dict(v, channels=[c for c in v.get('channels', []) if c in names])
+                    for k, v in (rec.bearings or {}).items()}
+        bearings = {k: v for k, v in bearings.items() if v['channels']}
+        if preset is not None:
+            bearings = {k: dict(v, preset=preset) for k, v in bearings.items()} or \
+                {'bearing': {'preset': preset, 'channels': list(names)}}
+        shaft = rpm / 60.0 if rpm else rec.shaft_hz
+        return Recording(data=data, fs_hz=float(fs_hz or rec.fs_hz), channel_names=names,
+                         units=rec.units, shaft_hz=shaft, bearings=bearings, source=str(p))
+    if not p.is_file():
+        msg = f'{p}: no such file'
+        raise InputError(msg)
+    ext = p.suffix.lower()
+    units = 'g'
+    shaft: float | None = None
+    bearings: dict[str, dict] = {}
+    if ext == '.mat':
+        data, names, shaft, bearings = _load_mat(p, channel)
+        fs = fs_hz or CWRU_FS_HZ
+    elif ext in ('.csv', '.txt', '') or re.fullmatch(r'\.\d+', ext):
+        # IMS files are named like 2004.02.12.10.32.39: their "extension" is digits.
+        data, names = _load_text(p, channel)
+        if fs_hz is None:
+            msg = f'{p}: delimited text does not give the sample rate: pass --fs HZ'
+            raise InputError(msg)
+        fs = fs_hz
+    elif ext == '.wav':
+        import scipy.io.wavfile
+        try:
+            rate, raw = scipy.io.wavfile.read(str(p))
+        except (ValueError, OSError) as exc:
+            msg = f'{p}: not a readable WAV file ({exc})'
+            raise InputError(msg) from None
+        arr = np.asarray(raw)
+        if np.issubdtype(arr.dtype, np.integer):
+            info = np.iinfo(arr.dtype)
+            arr = (arr.astype(np.float64) - (info.max + info.min + 1) / 2) / (info.max + 1
+                                                                                - info.min) * 2
+        arr = np.atleast_2d(arr.astype(np.float64).T) if arr.ndim > 1 else arr[None, :]
+        data, names = _pick(arr, tuple(str(i) for i in range(arr.shape[0])), channel, p)
+        fs = fs_hz or float(rate)
+        units = 'unknown'
+    elif ext in ('.npy', '.npz'):
+        try:
+            loaded = np.load(p, allow_pickle=False)
+        except (ValueError, OSError) as exc:
+            msg = f'{p}: not a readable NumPy file ({exc})'
+            raise InputError(msg) from None
+        meta: dict = {}
+        if isinstance(loaded, np.ndarray):
+            arr = loaded
+        else:
+            with loaded:
+                keys = list(loaded.keys())
+                key = 'data' if 'data' in keys else next(
+                    (k for k in keys if loaded[k].ndim >= 1 and loaded[k].size > 1), None)
+                if key is None:
+                    msg = f'{p}: no sample array in the archive (keys {keys})'
+                    raise InputError(msg)
+                arr = loaded[key]
+                meta = {k: loaded[k] for k in keys if k != key}
+        if not np.issubdtype(arr.dtype, np.number) or arr.ndim not in (1, 2):
+            msg = f'{p}: need a 1-D or 2-D numeric array (got {arr.dtype} {arr.shape})'
+            raise InputError(msg)
+        arr = np.atleast_2d(arr.astype(np.float64))
+        if arr.shape[0] > arr.shape[1]:
+            arr = arr.T
+        default = tuple(str(i) for i in range(arr.shape[0]))
+        names_meta = tuple(str(s) for s in np.atleast_1d(meta['channel_names'])) \
+            if 'channel_names' in meta else default
+        data, names = _pick(arr, names_meta if len(names_meta) == arr.shape[0] else default,
+                            channel, p)
+        fs = fs_hz or (float(meta['fs_hz']) if 'fs_hz' in meta else None)
+        if fs is None:
+            msg = f'{p}: the array does not give the sample rate: pass --fs HZ'
+            raise InputError(msg)
+        if 'shaft_hz' in meta:
+            shaft = float(meta['shaft_hz'])
+        elif 'rpm' in meta:
+            shaft = float(meta['rpm']) / 60.0
+        units = str(meta['units']) if 'units' in meta else 'unknown'
+    else:
+        msg = (f'{p}: unknown file type {ext!r} (use .mat, .csv, .txt, .wav, .npy, .npz, '
+               'a text file without extension, or a bag directory)')
+        raise InputError(msg)
+    if data.shape[1] < 2:
+        msg = f'{p}: only {data.shape[1]} sample(s)'
+        raise InputError(msg)
+    if rpm is not None:
+        shaft = rpm / 60.0
+    if preset is not None:
+        bearings = {'bearing': {'preset': preset, 'channels': list(names)}}
+    elif not bearings:
+        bearings = {'bearing': {'preset': None, 'channels': list(names)}}
+    return Recording(data=np.ascontiguousarray(data), fs_hz=float(fs), channel_names=names,
+                     units=units, shaft_hz=shaft, bearings=bearings, source=str(p))
