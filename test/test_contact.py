@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from bearing_monitor.core import contact
 from bearing_monitor.core.simulator import Simulator, SimulatorConfig
 from bearing_monitor.errors import SimulationError
 
@@ -125,10 +126,29 @@ def test_healthy_clearance_shows_ball_pass_in_raw_spectrum():
 
 
 def test_divergence_raises_instead_of_nan():
-    # a 1 g journal on the ball contacts has w dt >> 2 at the 40 kHz step: explodes
-    with pytest.raises(SimulationError, match='diverged'):
-        sim = Simulator(SimulatorConfig(journal_mass_kg=0.001, preroll_s=0.0))
-        sim.generate(2000)
+    # the kernel reports a blow-up: a 1 g journal on the ball contacts with a 100 us step
+    # has w dt >> 2 (the facade would refine the step for such a config by itself)
+    sim = Simulator(SimulatorConfig(journal_mass_kg=0.001, preroll_s=0.0))
+    assert sim._n_sub > 4  # the automatic step refinement kicked in
+    state = sim._state.copy()
+    out = np.zeros((4, 2000))
+    status = contact.run_contact(state, 2000, 1, 1e-4, sim._gp, sim._bp, sim._alpha,
+                                 np.full((2, 2000), 0.015), out)
+    assert status > 0
+    assert np.all(np.isfinite(out[:, :status - 1]))
+    # and the facade turns a non-finite state into SimulationError, never NaN samples
+    sim._state[5] = np.nan
+    with pytest.raises(SimulationError, match='contact-mode integrator diverged at sample 0'):
+        sim.generate(100)
+    assert sim.samples_generated == 0
+
+
+def test_paper_mode_divergence_raises():
+    sim = Simulator(SimulatorConfig(model='paper'))
+    sim.generate(10)
+    sim._state[1] = np.inf
+    with pytest.raises(SimulationError, match='paper-mode integrator diverged at sample 10'):
+        sim.generate(100)
 
 
 def test_defects_on_both_bearings_show_on_their_own_sensors():
