@@ -17,7 +17,7 @@ chunks are closed on bag time. Running the script again gives byte-identical
 
 Samples (front bearing defect; rear bearing healthy; 6206 at 25 Hz, 600 N):
 
-* ``paper_outer_race``: the paper's rig and outer-race defect, paper model (Eq. 17)
+* ``paper_outer_race``: the paper's rig (6206 at 1500 rpm) with its outer-race defect
 * ``healthy``: contact model, no defect
 * ``inner_race``: contact model, inner-race defect
 * ``ball``: contact model, ball defect
@@ -36,7 +36,7 @@ BLOCK_SAMPLES = 1000
 
 #: folder name -> SimulatorConfig overrides
 SAMPLES: dict[str, dict] = {
-    'paper_outer_race': {'model': 'paper', 'front_defect': 'outer_race'},
+    'paper_outer_race': {'model': 'contact', 'front_defect': 'outer_race'},
     'healthy': {'model': 'contact', 'front_defect': 'none'},
     'inner_race': {'model': 'contact', 'front_defect': 'inner_race'},
     'ball': {'model': 'contact', 'front_defect': 'ball'},

@@ -195,3 +195,105 @@ def test_cli_bad_input_is_one_line_exit_2(tmp_path: pathlib.Path) -> None:
     assert result.returncode == 2 and '--rate must be a positive number (got 0.0)' in result.stderr
     result = _cli('record', str(tmp_path / 'r'), '--duration', '-1')
     assert result.returncode == 2 and '--duration must be positive (got -1.0)' in result.stderr
+
+
+# ------------------------------------------------------------------ record -> play over DDS
+
+class _DiagnosticsListener:
+    """Keeps the latest per-bearing fault of /diagnostics, in this process."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node('bag_test_listener', context=self.ctx)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.faults: dict[str, dict[str, str]] = {}
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
+
+    def _on_diag(self, msg) -> None:
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if 'fault' in values and status.name.endswith(' bearing'):
+                bearing = status.name.split(': ', 1)[-1].removesuffix(' bearing')
+                self.faults[bearing] = values
+
+    def spin_while(self, condition, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while condition() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.1)
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+
+def _replay_diagnosis(bag: pathlib.Path, *, rate: float = 1.0, timeout: float = 60.0,
+                      ) -> dict[str, dict[str, str]]:
+    """Play ``bag`` into separate envelope and diagnosis node processes; their verdict."""
+    nodes = [_Child('-m', 'bearing_monitor.nodes.envelope_node'),
+             _Child('-m', 'bearing_monitor.nodes.diagnosis_node')]
+    listener = _DiagnosticsListener()
+    try:
+        player = _Child('-m', 'bearing_monitor.cli', 'play', str(bag), '--rate', str(rate),
+                        '--delay', '2.0')
+        listener.spin_while(lambda: player.proc.poll() is None, timeout)
+        _, err = player.stop()
+        assert player.proc.returncode == 0, err
+        # The diagnosis node publishes /diagnostics at 1 Hz: let the last window's
+        # decision come through.
+        settle = time.monotonic() + 2.5
+        listener.spin_while(lambda: time.monotonic() < settle, 5.0)
+    finally:
+        listener.close()
+        for child in nodes:
+            child.stop()
+    return listener.faults
+
+
+@pytest.mark.timeout(150)
+def test_record_play_diagnosis_round_trip(ros_domain: int, tmp_path: pathlib.Path) -> None:
+    from bearing_monitor.core.streaming import run_stream
+
+    out = tmp_path / 'live'
+    sim = _Child('-m', 'bearing_monitor.nodes.simulator_node', '--ros-args',
+                 '-p', 'front_defect:=inner_race', '-p', 'speedup:=2.0')
+    rec = _Child('-m', 'bearing_monitor.cli', 'record', str(out), '--topics',
+                 '/bearing/accel', '/bearing/rig', '/bearing/truth')
+    try:
+        rec.wait_for('subscribed to /bearing/accel', timeout=60)
+        rec.wait_for('subscribed to /bearing/rig', timeout=30)
+        time.sleep(4.0)  # 8 s of simulated run at speedup 2
+    finally:
+        _, rec_err = rec.stop()
+        sim.stop()
+    assert rec.proc.returncode == 0, rec_err
+    assert 'wrote' in rec_err
+
+    # The recording: complete, rosbag2 v9, the simulator's blocks in order.
+    bag = open_bag(out)
+    bag.scan()
+    assert bag.problems == []
+    assert bag.metadata['version'] == 9
+    stream = read_stream(out)
+    seqs = [b.seq for b in stream.blocks]
+    assert len(seqs) >= 40 and seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    truth = stream.truth['bearings']['front']
+    assert truth['defect'] == 'inner_race'
+
+    # Offline: the node chain's twin on the recorded blocks.
+    offline = run_stream(stream.blocks, stream.rig).final['front']
+    assert offline.fault == 'inner_race'
+    assert abs(offline.frequency_hz - truth['fault_hz']) < 1.0
+
+    # Replay through separate node processes: same verdict as offline and as live.
+    faults = _replay_diagnosis(out)
+    assert faults['front']['fault'] == 'inner_race', faults
+    assert abs(float(faults['front']['found_hz']) - offline.frequency_hz) < 0.5
