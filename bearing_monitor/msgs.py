@@ -195,7 +195,7 @@ def _make(names: Sequence[str], name0: str, label1: str, values: npt.ArrayLike,
     return msg
 
 
-def _unpack(msg: Any, topic: str, *, max_cols: int | None = None,
+def _unpack(msg: Any, topic: str, *, max_cols: int | None = None, min_cols: int = 1,
             ) -> tuple[str, str, npt.NDArray[np.float32]]:
     """Check a 2-D layout; return (label0, label1, data as (rows, cols) float32)."""
     try:
@@ -213,7 +213,7 @@ def _unpack(msg: Any, topic: str, *, max_cols: int | None = None,
         raise InputError(err)
     rows, cols = int(dims[0].size), int(dims[1].size)
     limit = MAX_BLOCK_VALUES if max_cols is None else max_cols
-    if rows < 1 or cols < 1 or rows * cols > MAX_BLOCK_VALUES or cols > limit:
+    if rows < 1 or cols < min_cols or rows * cols > MAX_BLOCK_VALUES or cols > limit:
         err = (f'{topic}: absurd array size {rows} x {cols} (limit {MAX_BLOCK_VALUES} values'
                f'{"" if max_cols is None else f", {max_cols} columns"})')
         raise InputError(err)
@@ -304,21 +304,19 @@ def spectrum_to_msg(spectra: npt.ArrayLike, *, df_hz: float, channel_names: Sequ
     Parameters
     ----------
     spectra : array_like, shape (C, K)
-        One row per channel; NaN is allowed (a channel whose sensor failed).
+        One row per channel. K may be 0 (no channel passed the sensor
+        checks); NaN is allowed.
     df_hz : float
-        Bin spacing, Hz.
+        Bin spacing, Hz (> 0; may be 0 when K is 0).
     channel_names : sequence of str
     window_seq : int
         Analysis window sequence number.
     stamp_ns : int
         Stamp of the window's last block, ns.
     """
-    s = np.atleast_2d(np.asarray(spectra, dtype=np.float64))
     names = _check_names(channel_names, 'channel_names')
-    if s.shape[0] != len(names) or s.shape[1] < 1:
-        err = f'spectra shape {s.shape} does not match {len(names)} channels'
-        raise InputError(err)
-    if not (math.isfinite(df_hz) and df_hz > 0):
+    s = np.asarray(spectra, dtype=np.float64).reshape(len(names), -1)
+    if not (math.isfinite(df_hz) and (df_hz > 0 or (df_hz == 0 and s.shape[1] == 0))):
         err = f'df_hz must be finite and > 0 (got {df_hz!r})'
         raise InputError(err)
     label = _format_kv('bin', {'df_hz': repr(float(df_hz)), 'window_seq': int(window_seq),
@@ -327,14 +325,18 @@ def spectrum_to_msg(spectra: npt.ArrayLike, *, df_hz: float, channel_names: Sequ
 
 
 def msg_to_spectrum(msg: Any, topic: str = SPECTRUM_TOPIC) -> SpectrumBlock:
-    """Unpack a spectrum or envelope-spectrum message (NaN rows allowed)."""
-    label0, label1, data = _unpack(msg, topic)
+    """Unpack a spectrum or envelope-spectrum message (NaN rows and K = 0 allowed)."""
+    label0, label1, data = _unpack(msg, topic, min_cols=0)
     names = _parse_names(label0, 'channel', topic)
     if len(names) != data.shape[0]:
         err = f'{topic}: label names {len(names)} channels, dim[0].size is {data.shape[0]}'
         raise InputError(err)
     kv = _parse_kv(label1, 'bin', topic)
-    return SpectrumBlock(data.astype(np.float64), _get_float(kv, 'df_hz', topic), names,
+    df_hz = _get_float(kv, 'df_hz', topic, positive=data.shape[1] > 0)
+    if df_hz < 0:
+        err = f'{topic}: df_hz must be >= 0 (got {df_hz!r})'
+        raise InputError(err)
+    return SpectrumBlock(data.astype(np.float64), df_hz, names,
                          _get_int(kv, 'window_seq', topic), _get_int(kv, 'stamp_ns', topic))
 
 

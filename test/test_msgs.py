@@ -153,3 +153,14 @@ def test_decoder_accepts_plain_attribute_objects() -> None:
     other = Obj(layout=Obj(dim=dims, data_offset=0), data=np.asarray(m.data))
     assert msgs.msg_to_accel(other).data.shape == (1, 8)
     assert isinstance(m.layout.dim[0], MultiArrayDimension)
+
+
+def test_empty_spectrum_when_every_sensor_failed() -> None:
+    """All channels rejected: the analysis gives K = 0 bins and df 0; that still travels."""
+    m = msgs.spectrum_to_msg(np.zeros((2, 0)), df_hz=0.0, channel_names=('a', 'b'),
+                             window_seq=1, stamp_ns=2)
+    back = msgs.msg_to_spectrum(m)
+    assert back.data.shape == (2, 0) and back.df_hz == 0.0
+    with pytest.raises(InputError, match='df_hz must be finite'):
+        msgs.spectrum_to_msg(np.zeros((2, 3)), df_hz=0.0, channel_names=('a', 'b'),
+                             window_seq=1, stamp_ns=2)

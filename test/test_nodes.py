@@ -144,3 +144,202 @@ def test_simulator_block_layout_and_content(ros) -> None:
     finally:
         probe.destroy_node()
         node.destroy_node()
+
+
+# ----------------------------------------------------------- envelope/diagnosis
+def _accel_msgs(n_blocks: int, *, model: str = 'contact', fault: str = 'outer_race',
+                block: int = 1000):
+    sim = Simulator(SimulatorConfig(model=model, front_defect=fault))
+    out = []
+    for k in range(n_blocks):
+        stamp = int(round(((k + 1) * block - 1) * 1e9 / sim.sample_rate_hz))
+        out.append(msgs.accel_to_msg(sim.generate(block), fs_hz=sim.sample_rate_hz,
+                                     channel_names=sim.channel_names, seq=k, stamp_ns=stamp))
+    rig = {'shaft_hz': 25.0, 'sample_rate_hz': sim.sample_rate_hz,
+           'channels': list(sim.channel_names), 'units': 'm/s^2', 'source': 'test',
+           'bearings': {b: {'preset': '6206', 'channels': list(c)}
+                        for b, c in sim.channel_bearings.items()}}
+    return out, rig
+
+
+def test_envelope_and_diagnosis_parameters(ros) -> None:
+    from bearing_monitor.core.analysis import AnalysisConfig, DiagnosisConfig
+    from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+
+    env = EnvelopeNode(parameter_overrides=[Parameter('window_s', value=0.5)])
+    diag = DiagnosisNode()
+    try:
+        assert env.get_parameter('window_s').value == 0.5
+        assert env.buffer.config.window_s == 0.5
+        for f in ('band_selection', 'prewhiten', 'min_bandwidth_hz', 'envelope_max_hz'):
+            assert env.get_parameter(f).value == getattr(AnalysisConfig(), f)
+        d = env.describe_parameters(['overlap'])[0]
+        assert d.floating_point_range[0].to_value == 0.95
+        r = env.set_parameters_atomically([Parameter('overlap', value=0.9),
+                                           Parameter('window_s', value=0.0)])
+        assert not r.successful and 'window_s out of range' in r.reason
+        assert env.get_parameter('overlap').value == 0.5  # atomic: nothing changed
+        r = env.set_parameters([Parameter('band_selection', value='loudest')])[0]
+        assert not r.successful and 'loudest' in r.reason
+        assert env.get_parameter('band_selection').value == AnalysisConfig().band_selection
+        assert env.set_parameters([Parameter('overlap', value=0.75)])[0].successful
+        assert env.buffer.config.overlap == 0.75
+        for f in ('harmonics', 'line_ratio', 'detect_score'):
+            assert diag.get_parameter(f).value == getattr(DiagnosisConfig(), f)
+        r = diag.set_parameters([Parameter('declare_windows', value=0)])[0]
+        assert not r.successful
+        r = diag.set_parameters([Parameter('bearing_presets', value=['6206', '9999'])])[0]
+        assert not r.successful and "unknown bearing preset '9999'" in r.reason
+        r = diag.set_parameters([Parameter('bearing_channels', value=['s1'])])[0]
+        assert not r.successful and 'must have the same length (got 2, 2, 1)' in r.reason
+        assert diag.set_parameters([Parameter('declare_windows', value=2)])[0].successful
+        assert diag.describe_parameters(['qos_depth'])[0].read_only
+        assert diag.rig.bearings['rear']['channels'] == ('s3', 's4')
+    finally:
+        env.destroy_node()
+        diag.destroy_node()
+
+
+def test_nodes_match_the_offline_chain(ros) -> None:
+    """Envelope + diagnosis over topics give exactly run_stream's decisions."""
+    from bearing_monitor.core.streaming import run_stream
+    from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+
+    blocks, rig = _accel_msgs(30)
+    env, diag = EnvelopeNode(), DiagnosisNode()
+    src = rclpy.create_node('source')
+    for n in (env, diag, src):
+        ros.add_node(n)
+    try:
+        pub = src.create_publisher(Float32MultiArray, msgs.ACCEL_TOPIC, msgs.accel_qos(100))
+        rig_pub = src.create_publisher(String, msgs.RIG_TOPIC, msgs.latched_qos())
+        faults = _listen(src, Float32MultiArray, msgs.FAULT_FREQUENCY_TOPIC)
+        rig_pub.publish(msgs.rig_to_msg(rig))
+        assert spin_until(ros, lambda: pub.get_subscription_count() >= 1
+                          and diag._rig is not None, 10.0)
+        for m in blocks:
+            pub.publish(m)
+            ros.spin_once(timeout_sec=0.01)
+        # 30 blocks of 0.1 s, window 1 s, hop 0.5 s -> 5 windows
+        assert spin_until(ros, lambda: len(faults) >= 5, 30.0)
+        offline = run_stream([msgs.msg_to_accel(m) for m in blocks], rig)
+        assert offline.counters.windows == 5
+        live = [msgs.msg_to_fault_frequency(f).as_dict() for f in faults]
+        for k, dec in enumerate(offline.decisions['front']):
+            got = live[k]['front']
+            want = dec.frequency_hz if dec.frequency_hz is not None else math.nan
+            assert got['detected_hz'] == pytest.approx(want, rel=1e-6, nan_ok=True)
+            assert got['confidence'] == pytest.approx(dec.confidence, rel=1e-6)
+        final = offline.final['front']
+        assert final.fault == 'outer_race' and final.level in ('WARN', 'ERROR')
+        assert diag.decisions['front'].message == final.message
+        assert env.buffer.counters.lost_blocks == 0
+    finally:
+        for n in (env, diag, src):
+            n.destroy_node()
+
+
+def _status(arrays: list, name: str) -> DiagnosticStatus | None:
+    found = [s for a in arrays for s in a.status if s.name == name]
+    return found[-1] if found else None
+
+
+def test_malformed_messages_are_counted_reported_and_survived(ros) -> None:
+    from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+
+    env = EnvelopeNode(parameter_overrides=[Parameter('window_s', value=0.5),
+                                            Parameter('diagnostics_period_s', value=0.2)])
+    diag = DiagnosisNode(parameter_overrides=[Parameter('diagnostics_period_s', value=0.2)])
+    src = rclpy.create_node('source')
+    for n in (env, diag, src):
+        ros.add_node(n)
+    try:
+        pub = src.create_publisher(Float32MultiArray, msgs.ACCEL_TOPIC, msgs.accel_qos(100))
+        spec_pub = src.create_publisher(Float32MultiArray, msgs.SPECTRUM_TOPIC,
+                                        msgs.accel_qos(100))
+        status_pub = src.create_publisher(String, msgs.WINDOW_STATUS_TOPIC, msgs.accel_qos(100))
+        diags = _listen(src, DiagnosticArray, msgs.DIAGNOSTICS_TOPIC, 50)
+        windows = _listen(src, String, msgs.WINDOW_STATUS_TOPIC)
+        assert spin_until(ros, lambda: pub.get_subscription_count() >= 1
+                          and spec_pub.get_subscription_count() >= 1, 10.0)
+        good, _ = _accel_msgs(16, fault='none')
+        # 1. wrong layout: one dimension
+        wrong_layout = Float32MultiArray(data=[0.0] * 8)
+        wrong_layout.layout.dim = [MultiArrayDimension(label='channel:a', size=8, stride=8)]
+        # 2. wrong length: layout says 4 x 1000, data holds 10 values
+        wrong_length = msgs.accel_to_msg(np.zeros((4, 1000)), fs_hz=1e4,
+                                         channel_names=('s1', 's2', 's3', 's4'), seq=0,
+                                         stamp_ns=0)
+        wrong_length.data = [0.0] * 10
+        # 3. NaN samples
+        nan = msgs.accel_to_msg(np.zeros((4, 1000)), fs_hz=1e4,
+                                channel_names=('s1', 's2', 's3', 's4'), seq=0, stamp_ns=0)
+        nan.data[5] = math.nan
+        # 4. absurd sample count
+        absurd = msgs.accel_to_msg(np.zeros((4, 10)), fs_hz=1e4,
+                                   channel_names=('s1', 's2', 's3', 's4'), seq=0, stamp_ns=0)
+        absurd.layout.dim[1].size = 4_000_000_000
+        for m in (wrong_layout, wrong_length, nan, absurd):
+            pub.publish(m)
+        spec_pub.publish(wrong_layout)
+        status_pub.publish(String(data='{"window_seq": "x"'))
+        status_pub.publish(String(data='[1, 2]'))
+        assert spin_until(ros, lambda: env.errors.total >= 4 and diag.errors.total >= 3, 10.0)
+        assert env.errors.counts == {msgs.ACCEL_TOPIC: 4}
+        assert diag.errors.counts == {msgs.SPECTRUM_TOPIC: 1, msgs.WINDOW_STATUS_TOPIC: 2}
+        assert env.errors.last.startswith('/bearing/accel: /bearing/accel: absurd array size')
+        n0 = len(diags)
+        assert spin_until(ros, lambda: _status(diags[n0:], 'bearing_monitor: envelope input')
+                          is not None and _status(diags[n0:], 'bearing_monitor: diagnosis input')
+                          is not None, 5.0)
+        st = _status(diags[n0:], 'bearing_monitor: envelope input')
+        assert st.level == DiagnosticStatus.WARN and st.message.startswith('4 malformed')
+        assert {kv.key: kv.value for kv in st.values}['malformed_messages'] == '4'
+        st = _status(diags[n0:], 'bearing_monitor: diagnosis input')
+        assert st is not None and {kv.key: kv.value for kv in st.values}[
+            'malformed_messages'] == '3'
+        # the nodes survived: good blocks still become windows (1.6 s, window 0.5 s, hop 0.25 s)
+        for m in good:
+            pub.publish(m)
+        assert spin_until(ros, lambda: len(windows) >= 2 + 5, 20.0)
+        assert env.errors.total == 4
+    finally:
+        for n in (env, diag, src):
+            n.destroy_node()
+
+
+def test_envelope_follows_the_stream_format(ros) -> None:
+    """Nothing fixed to 4 channels or 10 kHz: 3 channels at 12.8 kHz, lost block counted."""
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+
+    env = EnvelopeNode(parameter_overrides=[Parameter('window_s', value=0.5),
+                                            Parameter('overlap', value=0.0)])
+    src = rclpy.create_node('source')
+    for n in (env, src):
+        ros.add_node(n)
+    try:
+        pub = src.create_publisher(Float32MultiArray, msgs.ACCEL_TOPIC, msgs.accel_qos(100))
+        spectra = _listen(src, Float32MultiArray, msgs.ENVELOPE_TOPIC)
+        statuses = _listen(src, String, msgs.WINDOW_STATUS_TOPIC)
+        assert spin_until(ros, lambda: pub.get_subscription_count() >= 1, 10.0)
+        fs, n = 12800.0, 640
+        rng = np.random.default_rng(1)
+        for seq in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21]:
+            pub.publish(msgs.accel_to_msg(rng.normal(size=(3, n)), fs_hz=fs,
+                                          channel_names=('x', 'y', 'z'), seq=seq,
+                                          stamp_ns=(seq + 1) * 50_000_000))
+        assert spin_until(ros, lambda: len(statuses) >= 2, 20.0)
+        s = msgs.msg_to_spectrum(spectra[0], msgs.ENVELOPE_TOPIC)
+        assert s.channel_names == ('x', 'y', 'z')
+        first = msgs.msg_to_json(statuses[0], msgs.WINDOW_STATUS_TOPIC)
+        second = msgs.msg_to_json(statuses[1], msgs.WINDOW_STATUS_TOPIC)
+        assert (first['fs_hz'], first['n_samples']) == (fs, 6400)
+        assert set(first['channels']) == {'x', 'y', 'z'}
+        assert first['lost_blocks'] == 0 and second['lost_blocks'] == 1
+        assert second['last_block_seq'] == 20
+    finally:
+        env.destroy_node()
+        src.destroy_node()

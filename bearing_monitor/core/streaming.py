@@ -275,7 +275,11 @@ class StreamConfig:
         object.__setattr__(self, 'overlap', o)
 
     def window_samples(self, fs_hz: float) -> int:
-        """Samples per window at sample rate ``fs_hz`` (Hz); at least 16."""
+        """Samples per window at sample rate ``fs_hz`` (Hz); at least 16.
+
+        The analysis core needs at least 0.5 s (2 Hz resolution); shorter
+        windows come out with sensor status ``too_short``.
+        """
         return max(16, int(round(self.window_s * fs_hz)))
 
     def hop_samples(self, fs_hz: float) -> int:

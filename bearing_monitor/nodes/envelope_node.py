@@ -53,6 +53,9 @@ class EnvelopeNode(Node):
         self._reported_lost = 0
         self._reported_ooo = 0
         self._reported_bad = 0
+        self._analysis_errors = 0
+        self._reported_analysis_errors = 0
+        self._last_analysis_error = ''
         qos = msgs.accel_qos(depth)
         over = msgs.qos_overrides()
         self._spec_pub = self.create_publisher(Float32MultiArray, msgs.SPECTRUM_TOPIC, qos)
@@ -97,13 +100,21 @@ class EnvelopeNode(Node):
         self._units = msgs.msg_to_rig(msg).units
 
     def _on_block(self, msg: Float32MultiArray) -> None:
-        block = msgs.msg_to_accel(msg)
+        block = msgs.msg_to_accel(msg)  # InputError -> counted as malformed by guarded()
         self._last_block = time.monotonic()
         for window in self._buffer.push(block):
             t = time.perf_counter()
-            analysis = analyze_stream_window(window, config=self._analysis, units=self._units)
+            try:
+                analysis = analyze_stream_window(window, config=self._analysis,
+                                                 units=self._units)
+                self._publish_window(window, analysis)
+            except (ValueError, ArithmeticError) as exc:
+                # the block was fine; the analysis could not use this window
+                self._analysis_errors += 1
+                self._last_analysis_error = f'window {window.window_seq}: {exc}'
+                self.get_logger().error(f'analysis failed on {self._last_analysis_error}',
+                                        throttle_duration_sec=5.0)
             self._analysis_ms = 1e3 * (time.perf_counter() - t)
-            self._publish_window(window, analysis)
 
     def _publish_window(self, window: Any, analysis: Any) -> None:
         names = tuple(ch.name for ch in analysis.channels)
@@ -130,7 +141,11 @@ class EnvelopeNode(Node):
         new_bad = self._errors.total - self._reported_bad
         self._reported_lost, self._reported_ooo = c.lost_blocks, c.out_of_order_blocks
         self._reported_bad = self._errors.total
-        if new_bad or new_lost or new_ooo:
+        new_failed = self._analysis_errors - self._reported_analysis_errors
+        self._reported_analysis_errors = self._analysis_errors
+        if new_failed:
+            level, text = 'ERROR', f'analysis failed: {self._last_analysis_error}'
+        elif new_bad or new_lost or new_ooo:
             level = 'WARN'
             text = (f'{self._errors.total} malformed messages, {c.lost_blocks} lost and '
                     f'{c.out_of_order_blocks} out-of-order blocks')
@@ -140,7 +155,8 @@ class EnvelopeNode(Node):
             level, text = 'OK', f'{c.windows} windows analysed'
         values = {'blocks': c.blocks, 'windows': c.windows, 'lost_blocks': c.lost_blocks,
                   'out_of_order_blocks': c.out_of_order_blocks, 'restarts': c.restarts,
-                  'analysis_ms': self._analysis_ms, 'window_s': self._stream.window_s,
+                  'analysis_ms': self._analysis_ms, 'analysis_errors': self._analysis_errors,
+                  'window_s': self._stream.window_s,
                   'overlap': self._stream.overlap}
         values.update(self._errors.values())
         arr = DiagnosticArray(status=[make_status('bearing_monitor: envelope input',
