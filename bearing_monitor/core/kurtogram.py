@@ -124,7 +124,9 @@ def band_statistics(spec: npt.NDArray[np.complex128], n_bands: int, *, df_hz: fl
     sk : ndarray, shape (..., n_bands)
         SK of each band's complex envelope (0 for Gaussian noise).
     negentropy : ndarray, shape (..., n_bands)
-        mean(q ln q), q the SES normalised to unit mean (0 for a flat SES).
+        mean(q ln q), q the SES normalised to unit mean (1 - Euler's gamma
+        = 0.42 for Gaussian noise, whose SES bins are chi-square with 2 dof;
+        larger when a few lines carry the power).
     bins_per_band : int
         Bins per band (the last few bins of the spectrum are left out when
         M-1 is not a multiple of ``n_bands``).

@@ -46,7 +46,8 @@ class SensorCheckConfig:
         more) at or above which a channel is clipped.
     dc_step_ratio : float
         A jump of the mean between consecutive sixteenths of the window larger
-        than this many within-segment standard deviations is a DC step.
+        than this many within-segment standard deviations (and five times the
+        median jump, so that a slow drift is not a step) is a DC step.
     ski_slope_hz : float
         Upper edge of the "ski slope" region, Hz.
     ski_slope_fraction : float
@@ -150,8 +151,12 @@ def check_sensor(x: npt.ArrayLike, *, fs_hz: float,
     segs = x[:seg * m].reshape(m, seg)
     means = segs.mean(axis=1)
     within = float(np.sqrt(np.mean(segs.var(axis=1))))
-    jump = float(np.max(np.abs(np.diff(means))))
-    if within <= 0 or jump > config.dc_step_ratio * within:
+    jumps = np.abs(np.diff(means))
+    jump = float(np.max(jumps))
+    # A step is one jump that stands out; a slow drift moves every segment
+    # mean alike and is left to the ski-slope test.
+    if within <= 0 or (jump > config.dc_step_ratio * within
+                       and jump > 5.0 * float(np.median(jumps))):
         return SensorCheck('dc_step', f'mean jumps by {jump:.4g} between segments '
                            f'({jump / max(within, 1e-300):.2f} x the within-segment std)')
     spec = scipy.fft.rfft(x - x.mean())

@@ -153,7 +153,8 @@ def interpolate_peak(spectrum: npt.ArrayLike, k: int, df_hz: float) -> tuple[flo
     -------
     frequency_hz, amplitude : float
         Vertex of the parabola through the log-amplitudes of bins k-1, k,
-        k+1 (Gaussian interpolation; bias below 1 % of a bin for a Hann
+        k+1 (Gaussian interpolation; frequency bias below 2 % of a bin and
+        amplitude bias below 3 % for a Hann
         window, Gasior & Gonzalez, CERN AB-Note-2004-021). At the edges or
         on a non-positive neighbour the bin centre is returned.
     """

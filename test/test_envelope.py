@@ -1,0 +1,100 @@
+"""Envelope analysis against analytic signals: impulse trains, AM tones, pure sines."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from bearing_monitor.core.analysis import AnalysisConfig, analyze_window
+from bearing_monitor.core.envelope import complex_envelope, squared_envelope_spectrum
+from bearing_monitor.core.spectra import interpolate_peak
+
+FS = 10000.0
+
+
+def impulse_train(rate_hz, *, fs=FS, seconds=2.0, resonance_hz=3000.0, zeta=0.03,
+                  jitter=0.005, noise=0.3, shaft_hz=25.0, shaft_amp=2.0, seed=0):
+    """Impacts at ``rate_hz`` ringing a resonance, plus shaft harmonics and noise."""
+    rng = np.random.default_rng(seed)
+    n = int(seconds * fs)
+    t = np.arange(n) / fs
+    period = 1.0 / rate_hz
+    times = np.cumsum(period * (1.0 + jitter * rng.standard_normal(int(seconds * rate_hz) + 2)))
+    pulses = np.zeros(n)
+    idx = np.rint(times * fs).astype(int)
+    pulses[idx[idx < n]] = 1.0
+    th = np.arange(int(0.02 * fs)) / fs
+    w = 2 * np.pi * resonance_hz
+    h = np.exp(-zeta * w * th) * np.sin(w * np.sqrt(1 - zeta ** 2) * th)
+    x = np.convolve(pulses, h)[:n] * 3.0
+    for k in (1, 2, 3):
+        x += shaft_amp / k * np.sin(2 * np.pi * k * shaft_hz * t + k)
+    return x + noise * rng.standard_normal(n)
+
+
+def peak_near(spec, df, f, half_width_hz=3.0):
+    k0, k1 = int((f - half_width_hz) / df), int((f + half_width_hz) / df) + 1
+    k = k0 + int(np.argmax(spec[k0:k1]))
+    return interpolate_peak(spec, k, df)[0]
+
+
+def test_impulse_rate_is_found_within_0p2_percent_in_a_fixed_band():
+    x = impulse_train(87.9)
+    df, ses = squared_envelope_spectrum(x, fs_hz=FS, band_hz=(2000.0, 4000.0),
+                                        max_frequency_hz=1000.0)
+    assert df == pytest.approx(0.5)
+    k = int(np.argmax(ses[int(20 / df):])) + int(20 / df)
+    f = interpolate_peak(ses, k, df)[0]
+    assert abs(f - 87.9) / 87.9 < 0.002
+    for h in (2, 3):
+        assert abs(peak_near(ses, df, h * 87.9) - h * 87.9) / (h * 87.9) < 0.002
+
+
+def test_impulse_rate_is_found_within_0p2_percent_through_analyze_window():
+    x = impulse_train(87.9, seconds=1.0, seed=4)
+    ch = analyze_window(x[None], fs_hz=FS, channel_names=['s1']).channels[0]
+    lo, hi = ch.band_hz
+    assert lo < 3000.0 < hi
+    ses, df = ch.envelope_spectrum, ch.envelope_df_hz
+    assert df == pytest.approx(1.0)
+    assert abs(peak_near(ses, df, 87.9) - 87.9) / 87.9 < 0.002
+    assert ses.size == int(1000 / df) + 1
+
+
+def test_am_tone_gives_the_analytic_squared_envelope_lines():
+    t = np.arange(20000) / FS
+    a, m, fm = 2.0, 0.4, 50.0
+    x = a * (1 + m * np.cos(2 * np.pi * fm * t)) * np.cos(2 * np.pi * 3000.0 * t)
+    env_fs, c = complex_envelope(x, fs_hz=FS, band_hz=(2500.0, 3500.0))
+    assert_allclose(np.abs(c)[100:-100].max(), a * (1 + m), rtol=1e-3)
+    df, ses = squared_envelope_spectrum(x, fs_hz=FS, band_hz=(2500.0, 3500.0))
+    # |c|^2 = a^2 (1 + m^2/2) + 2 m a^2 cos(w t) + m^2 a^2 / 2 cos(2 w t)
+    assert_allclose(ses[int(fm / df)], 2 * m * a ** 2, rtol=1e-3)
+    assert_allclose(ses[int(2 * fm / df)], m ** 2 * a ** 2 / 2, rtol=1e-3)
+
+
+def test_pure_sine_has_no_envelope_line():
+    t = np.arange(10000) / FS
+    x = 3.0 * np.sin(2 * np.pi * 3000.0 * t)
+    df, ses = squared_envelope_spectrum(x, fs_hz=FS, band_hz=(2500.0, 3500.0),
+                                        max_frequency_hz=500.0)
+    assert ses[1:].max() < 1e-9 * 9.0
+    ch = analyze_window(x[None] + 1e-3 * np.random.default_rng(0).standard_normal((1, 10000)),
+                        fs_hz=FS, channel_names=['s'],
+                        config=AnalysisConfig(prewhiten=False, band_selection='fixed',
+                                              fixed_band_hz=(2500.0, 3500.0))).channels[0]
+    # with a little noise, nothing stands above the noise floor of the envelope
+    # spectrum (the tone x noise cross term fills 0 .. 500 Hz evenly)
+    e = ch.envelope_spectrum[5:400]
+    assert e.max() < 6 * np.median(e)
+
+
+@pytest.mark.parametrize('band', [(-1.0, 100.0), (300.0, 200.0), (100.0, 6000.0),
+                                  (float('nan'), 10.0)])
+def test_bad_bands_are_rejected(band):
+    with pytest.raises(ValueError, match='band_hz must satisfy'):
+        complex_envelope(np.ones(1000), fs_hz=FS, band_hz=band)
+
+
+def test_band_without_bins_is_rejected():
+    with pytest.raises(ValueError, match='holds no FFT bin'):
+        complex_envelope(np.ones(100), fs_hz=FS, band_hz=(10.0, 20.0))
