@@ -47,9 +47,10 @@ def kernel_cost(n_bearings: int, n_balls: int, seconds: float = 2.0) -> float:
     n = int(seconds * sim.sample_rate_hz)
     slip = np.full((n_bearings, n), 0.015)
     out = np.empty((2 * n_bearings, n))
-    contact.run_contact(state, 100, sim._n_sub, sim._dt, gp, bp, alpha, slip, out)
+    rough = np.zeros((2 * n_bearings, n))
+    contact.run_contact(state, 100, sim._n_sub, sim._dt, gp, bp, alpha, slip, rough, out)
     t0 = time.perf_counter()
-    contact.run_contact(state, n, sim._n_sub, sim._dt, gp, bp, alpha, slip, out)
+    contact.run_contact(state, n, sim._n_sub, sim._dt, gp, bp, alpha, slip, rough, out)
     return (time.perf_counter() - t0) / seconds
 
 

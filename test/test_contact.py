@@ -104,14 +104,14 @@ def test_healthy_is_gaussian_without_fault_lines(outer):
     defect_ratio = standout(fd, ed, sim_d.ground_truth()['bearings']['front']['fault_hz'])
     assert defect_ratio > 100.0
     for hz in (t['bpfo_hz'], t['bpfi_hz'], t['bsf_hz'], 2 * t['bsf_hz']):
-        # healthy lines stay below 15x the background: < 1/6 of the defect's stand-out
-        assert standout(f, e, hz) < 15.0, hz
+        # healthy lines stay below 5x the background, the defect's is > 100x
+        assert standout(f, e, hz) < 5.0, hz
 
 
 def test_healthy_clearance_shows_ball_pass_in_raw_spectrum():
     def raw_lines(clearance):
         sim = Simulator(SimulatorConfig(front_defect='none', noise_std_m_s2=0.0,
-                                        radial_clearance_m=clearance))
+                                        roughness_force_n=0.0, radial_clearance_m=clearance))
         x = sim.generate(N)[0]
         bpfo = sim.ground_truth()['bearings']['front']['bpfo_hz']
         spec = np.abs(np.fft.rfft(x * np.hanning(N)))
@@ -120,6 +120,8 @@ def test_healthy_clearance_shows_ball_pass_in_raw_spectrum():
         return [spec[np.abs(f - k * bpfo) <= 0.01 * k * bpfo + 0.5].max() / background
                 for k in (1, 2, 3)]
 
+    # noise and roughness off: what is left is the deterministic response to the
+    # stiffness the balls modulate at the ball-pass rate
     loose = raw_lines(10e-6)
     assert min(loose[1:]) > 10.0  # ball-pass harmonics clearly above the background
     assert loose[0] > 3.0
@@ -133,7 +135,7 @@ def test_divergence_raises_instead_of_nan():
     state = sim._state.copy()
     out = np.zeros((4, 2000))
     status = contact.run_contact(state, 2000, 1, 1e-4, sim._gp, sim._bp, sim._alpha,
-                                 np.full((2, 2000), 0.015), out)
+                                 np.full((2, 2000), 0.015), np.zeros((4, 2000)), out)
     assert status > 0
     assert np.all(np.isfinite(out[:, :status - 1]))
     # and the facade turns a non-finite state into SimulationError, never NaN samples

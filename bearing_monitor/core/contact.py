@@ -73,7 +73,7 @@ def _wrap(a: float) -> float:
 
 
 @numba.njit(cache=True)
-def run_contact(state, n_out, n_sub, dt, gp, bp, alpha, slip, out):
+def run_contact(state, n_out, n_sub, dt, gp, bp, alpha, slip, rough, out):
     """Advance the state by ``n_out`` output samples of ``n_sub`` steps of ``dt`` s.
 
     Parameters
@@ -92,6 +92,9 @@ def run_contact(state, n_out, n_sub, dt, gp, bp, alpha, slip, out):
         Ball angular offsets in the cage (2 pi j / Z plus the pocket jitter), rad.
     slip : float64[B, n_out]
         Cage slip fraction per output sample and bearing.
+    rough : float64[2 B, n_out]
+        Random contact force (surface roughness) x, y per bearing and output
+        sample, N, held over the sample's steps, between journal and pedestal.
     out : float64[2 B, n_out]
         Sensor accelerations s1..s4 (two per bearing), m/s^2 (written).
 
@@ -164,8 +167,8 @@ def run_contact(state, n_out, n_sub, dt, gp, bp, alpha, slip, out):
                 # contact damping between journal and pedestal
                 dvx = p[14] * (vxj - vxp)
                 dvy = p[14] * (vyj - vyp)
-                fbx[b] = qx + dvx
-                fby[b] = qy + dvy
+                fbx[b] = qx + dvx + rough[2 * b, n]
+                fby[b] = qy + dvy + rough[2 * b + 1, n]
                 m_j = p[7]
                 axj = (rx - fbx[b]) / m_j
                 ayj = (ry - fby[b]) / m_j + grav

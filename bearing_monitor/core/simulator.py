@@ -42,6 +42,7 @@ _KNOT_CHUNK = 1024     # slip knots per chunk
 _NOISE_STREAM = 202
 _SLIP_STREAM = 101
 _JITTER_STREAM = 303
+_ROUGH_STREAM = 404
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,11 @@ class SimulatorConfig:
         Standard deviation of the ball pocket offsets, fraction of the ball spacing.
     noise_std_m_s2 : float
         Sensor noise standard deviation, m/s^2.
+    roughness_force_n : float
+        Contact mode: standard deviation of a random force between journal and
+        pedestal (surface roughness, lubricant film), white up to the Nyquist
+        frequency, N. It gives the healthy bearing its random broadband
+        background at the resonance, as real ones have.
     seed : int
         Seed of every random draw.
     sample_rate_hz : float
@@ -123,6 +129,7 @@ class SimulatorConfig:
     rear_defect_angle_rad: float = 0.0
     slip_percent: float = 1.5
     noise_std_m_s2: float = 0.1
+    roughness_force_n: float = 0.1
     seed: int = 0
     sample_rate_hz: float = 10000.0
     slip_fluctuation_percent: float = 0.3
@@ -162,7 +169,7 @@ class SimulatorConfig:
                     raise ConfigError(msg)
         nonneg = ('radial_clearance_m', 'front_defect_length_m', 'front_defect_depth_m',
                   'rear_defect_length_m', 'rear_defect_depth_m', 'slip_percent',
-                  'noise_std_m_s2', 'slip_fluctuation_percent', 'ball_jitter', 'preroll_s')
+                  'noise_std_m_s2', 'roughness_force_n', 'slip_fluctuation_percent', 'ball_jitter', 'preroll_s')
         for name in nonneg:
             if getattr(self, name) < 0:
                 msg = f'{name} must be >= 0 (got {getattr(self, name)!r})'
@@ -276,7 +283,7 @@ class Simulator:
         self._set_step(config.internal_rate_hz)
         self._rotor = RotorParameters(balance_grade_mm_s=config.balance_grade_mm_s,
                                       damping_ratio=config.rotor_damping_ratio)
-        self._noise_cache: dict[int, npt.NDArray[np.float64]] = {}
+        self._noise_cache: dict[tuple[int, int], npt.NDArray[np.float64]] = {}
         self._knot_cache: dict[tuple[int, int], npt.NDArray[np.float64]] = {}
         if config.model == 'contact':
             self._setup_contact()
@@ -434,12 +441,13 @@ class Simulator:
         if n_pre:
             slip = np.full((2, n_pre), self._slip)
             out = np.empty((4, n_pre))
-            self._call_contact(n_pre, slip, out, pre=True)
+            self._call_contact(n_pre, slip, np.zeros((4, n_pre)), out, pre=True)
 
     def _call_contact(self, n: int, slip: npt.NDArray[np.float64],
-                      out: npt.NDArray[np.float64], *, pre: bool = False) -> None:
+                      rough: npt.NDArray[np.float64], out: npt.NDArray[np.float64], *,
+                      pre: bool = False) -> None:
         status = _contact.run_contact(self._state, n, self._n_sub, self._dt, self._gp, self._bp,
-                                      self._alpha, slip, out)
+                                      self._alpha, slip, rough, out)
         if status:
             where = 'pre-roll' if pre else f'sample {self.samples_generated + status - 1}'
             msg = (f'contact-mode integrator diverged at {where} (non-finite or exploding '
@@ -447,16 +455,21 @@ class Simulator:
             raise SimulationError(msg)
 
     # ------------------------------------------------------------------ random streams
-    def _noise(self, i0: int, n: int) -> npt.NDArray[np.float64]:
+    def _noise(self, i0: int, n: int, stream: int = _NOISE_STREAM,
+               scale: float | None = None) -> npt.NDArray[np.float64]:
+        """Gaussian draws for samples i0..i0+n-1 of one stream, shape (4, n)."""
+        scale = self.config.noise_std_m_s2 if scale is None else scale
         out = np.empty((4, n))
         i = i0
         while i < i0 + n:
             chunk, off = divmod(i, _CHUNK)
-            block = self._noise_cache.get(chunk)
+            block = self._noise_cache.get((stream, chunk))
             if block is None:
-                rng = np.random.default_rng([self.config.seed, _NOISE_STREAM, chunk])
-                block = rng.standard_normal((4, _CHUNK)) * self.config.noise_std_m_s2
-                self._noise_cache = {chunk: block}
+                rng = np.random.default_rng([self.config.seed, stream, chunk])
+                block = rng.standard_normal((4, _CHUNK)) * scale
+                self._noise_cache = {k: v for k, v in self._noise_cache.items()
+                                     if k[0] != stream}
+                self._noise_cache[(stream, chunk)] = block
             take = min(_CHUNK - off, i0 + n - i)
             out[:, i - i0:i - i0 + take] = block[:, off:off + take]
             i += take
@@ -519,7 +532,8 @@ class Simulator:
         i0 = self.samples_generated
         if self.config.model == 'contact':
             out = np.empty((4, n))
-            self._call_contact(n, self._slip_series(i0, n), out)
+            rough = self._noise(i0, n, _ROUGH_STREAM, self.config.roughness_force_n)
+            self._call_contact(n, self._slip_series(i0, n), rough, out)
         else:
             out, disp = self._run_paper(n)
             self.last_displacement_m = disp
