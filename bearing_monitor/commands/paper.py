@@ -126,11 +126,17 @@ def run(args: argparse.Namespace) -> int:
     sim.generate(n)
     y = sim.last_displacement_m[1]
     t = np.arange(n) / cfg.sample_rate_hz
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    ax.plot(t, y * 1e6, lw=0.6)
-    ax.set_xlabel('time [s]')
-    ax.set_ylabel('vertical displacement [µm]')
-    ax.set_title('paper mode (Eq. 17): front journal, vertical')
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5))
+    zoom = t < 0.05
+    axes[0].plot(t, y * 1e6, lw=0.4)
+    axes[0].set_title('paper mode (Eq. 17): front journal, vertical')
+    axes[1].plot(t[zoom] * 1e3, y[zoom] * 1e6, lw=0.8)
+    for k in range(int(0.05 * freqs.bpfo_hz) + 1):
+        axes[1].axvline(1e3 * k / freqs.bpfo_hz, color='r', ls=':', lw=0.5)
+    axes[0].set_xlabel('time [s]')
+    axes[1].set_xlabel('time [ms] (dotted: one ball passage, Eq. 18)')
+    for ax in axes:
+        ax.set_ylabel('displacement [µm]')
     fig.tight_layout()
     fig.savefig(out / 'vertical_response.png', dpi=120)
     plt.close(fig)
