@@ -1,0 +1,193 @@
+"""Diagnosis on synthetic faults of known kind and rate, abstention, transport invariance."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from bearing_monitor.core.analysis import (AnalysisConfig, ChannelAnalysis, DiagnosisConfig,
+                                           WindowAnalysis, analyze_window, diagnose)
+from bearing_monitor.core.bearing import bearing_preset
+
+FS = 10000.0
+SHAFT = 25.0
+G = bearing_preset('6206')
+F = G.frequencies(SHAFT)
+SLIP = 0.015
+
+
+def fault_signal(rate_hz, *, mod_hz=0.0, depth=0.0, seconds=1.0, seed=0, noise=0.4,
+                 resonance_hz=3300.0, amp=3.0):
+    """Impacts at ``rate_hz`` (1 % jitter), amplitude-modulated at ``mod_hz``, ringing a
+    resonance, plus shaft harmonics and white noise (m/s^2)."""
+    rng = np.random.default_rng(seed)
+    n = int(seconds * FS)
+    t = np.arange(n) / FS
+    times = np.cumsum((1 + 0.01 * rng.standard_normal(int(seconds * rate_hz) + 2)) / rate_hz)
+    times = times[times < seconds]
+    gains = 1 + depth * np.cos(2 * np.pi * mod_hz * times)
+    pulses = np.zeros(n)
+    np.add.at(pulses, np.rint(times * FS).astype(int) % n, gains)
+    th = np.arange(int(0.02 * FS)) / FS
+    w = 2 * np.pi * resonance_hz
+    h = np.exp(-0.03 * w * th) * np.sin(w * th)
+    x = amp * np.convolve(pulses, h)[:n]
+    x += 1.5 * np.sin(2 * np.pi * SHAFT * t) + 0.6 * np.sin(2 * np.pi * 2 * SHAFT * t + 1)
+    return x + noise * rng.standard_normal(n)
+
+
+def four_channels(signal_fn, seed=0):
+    rng = np.random.default_rng(seed + 100)
+    a = signal_fn(seed)
+    b = signal_fn(seed + 1)
+    c = rng.standard_normal(a.size) * 0.4
+    d = rng.standard_normal(a.size) * 0.4
+    return np.vstack([a, b, c, d])
+
+
+NAMES = ['s1', 's2', 's3', 's4']
+
+CASES = {
+    'outer_race': (F.bpfo_hz * (1 - SLIP), 0.0, 0.0),
+    'inner_race': (F.bpfi_hz * (1 - SLIP), SHAFT, 0.8),
+    'ball': (F.two_bsf_hz * (1 - SLIP), F.ftf_hz, 0.8),
+}
+
+
+@pytest.mark.parametrize('kind', sorted(CASES))
+def test_fault_kind_and_frequency_are_found(kind):
+    rate, mod, depth = CASES[kind]
+    x = four_channels(lambda s: fault_signal(rate, mod_hz=mod, depth=depth, seed=s))
+    wa = analyze_window(x, fs_hz=FS, channel_names=NAMES)
+    d = diagnose(wa, bearing=G, shaft_hz=SHAFT)
+    assert d.fault == kind
+    assert abs(d.frequency_hz - rate) / rate < 0.005
+    assert d.confidence > 0.8
+    assert d.channels['s1']['fault'] == kind and d.channels['s3']['fault'] == 'none'
+    lo, hi = d.band_hz
+    assert lo < 3300.0 < hi
+    lines = [e for e in d.evidence if e['prominence_db'] > 9.5]
+    assert len(lines) >= 2 and all(e['channel'] in ('s1', 's2') for e in lines)
+
+
+def test_inner_race_evidence_includes_shaft_sidebands():
+    rate, mod, depth = CASES['inner_race']
+    x = four_channels(lambda s: fault_signal(rate, mod_hz=mod, depth=depth, seed=s))
+    d = diagnose(analyze_window(x, fs_hz=FS, channel_names=NAMES), bearing=G, shaft_hz=SHAFT)
+    assert any(e['line'].endswith('fr') for e in d.evidence)
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_noise_and_shaft_harmonics_alone_give_none(seed):
+    rng = np.random.default_rng(seed)
+    t = np.arange(10000) / FS
+    x = rng.standard_normal((4, 10000)) + 2 * np.sin(2 * np.pi * SHAFT * t) \
+        + np.sin(2 * np.pi * 3 * SHAFT * t)
+    d = diagnose(analyze_window(x, fs_hz=FS, channel_names=NAMES), bearing=G, shaft_hz=SHAFT)
+    assert d.fault == 'none' and d.frequency_hz is None
+    assert d.confidence < 0.5
+
+
+def test_weak_fault_is_abstained_on():
+    rate = CASES['outer_race'][0]
+    x = four_channels(lambda s: fault_signal(rate, seed=s, amp=0.05, noise=1.0))
+    d = diagnose(analyze_window(x, fs_hz=FS, channel_names=NAMES), bearing=G, shaft_hz=SHAFT)
+    assert d.fault == 'none' and d.confidence < 0.5
+
+
+def transported(ch: ChannelAnalysis) -> ChannelAnalysis:
+    """What the diagnosis node can rebuild from the topics (float32, no kurtogram)."""
+    return ChannelAnalysis(
+        name=ch.name, fs_hz=ch.fs_hz, n_samples=ch.n_samples, sensor_status=ch.sensor_status,
+        sensor_detail='', spectrum_df_hz=ch.spectrum_df_hz,
+        spectrum=ch.spectrum.astype(np.float32).astype(np.float64),
+        envelope_df_hz=ch.envelope_df_hz,
+        envelope_spectrum=ch.envelope_spectrum.astype(np.float32).astype(np.float64),
+        band_hz=tuple(float(np.float32(v)) for v in ch.band_hz),
+        kurtosis=float(np.float32(ch.kurtosis)), velocity_rms_mm_s=ch.velocity_rms_mm_s,
+        iso_zone=ch.iso_zone, kurtogram=None)
+
+
+@pytest.mark.parametrize('kind', ['outer_race', 'none'])
+def test_diagnosis_from_transported_fields_is_the_same(kind):
+    rate = CASES['outer_race'][0]
+    if kind == 'none':
+        x = np.random.default_rng(9).standard_normal((4, 10000))
+    else:
+        x = four_channels(lambda s: fault_signal(rate, seed=s))
+    wa = analyze_window(x, fs_hz=FS, channel_names=NAMES)
+    a = diagnose(wa, bearing=G, shaft_hz=SHAFT)
+    b = diagnose(WindowAnalysis(tuple(transported(c) for c in wa.channels)), bearing=G,
+                 shaft_hz=SHAFT)
+    assert a.fault == b.fault == kind
+    assert a.confidence == pytest.approx(b.confidence, rel=1e-4, abs=1e-6)
+    if kind != 'none':
+        assert a.frequency_hz == pytest.approx(b.frequency_hz, rel=1e-5)
+
+
+def test_stiffness_lines_in_the_raw_spectrum_count_when_enabled():
+    # The paper's model: BPFO and harmonics as lines of the raw spectrum, no impacts.
+    rng = np.random.default_rng(3)
+    t = np.arange(10000) / FS
+    bpfo = F.bpfo_hz * (1 - SLIP)
+    x = 0.5 * np.sin(2 * np.pi * SHAFT * t) + rng.standard_normal(10000) * 0.05
+    for h, a in ((1, 1.0), (2, 0.5), (3, 0.3)):
+        x = x + a * np.sin(2 * np.pi * h * bpfo * t + h)
+    wa = analyze_window(np.vstack([x, x[::-1]]), fs_hz=FS, channel_names=['s1', 's2'])
+    plain = diagnose(wa, bearing=G, shaft_hz=SHAFT)
+    raw = diagnose(wa, bearing=G, shaft_hz=SHAFT, config=DiagnosisConfig(raw_spectrum=True))
+    assert plain.fault == 'none'
+    assert raw.fault == 'outer_race'
+    assert abs(raw.frequency_hz - bpfo) < 0.2
+    assert raw.evidence[0]['source'] == 'spectrum'
+
+
+def test_json_object_has_exactly_the_cli_keys_and_is_strict_json():
+    rate = CASES['outer_race'][0]
+    x = four_channels(lambda s: fault_signal(rate, seed=s))
+    x[3] = np.nan
+    d = diagnose(analyze_window(x, fs_hz=FS, channel_names=NAMES), bearing=G, shaft_hz=SHAFT)
+    obj = d.to_json_dict()
+    assert list(obj) == ['fault', 'frequency_hz', 'confidence', 'shaft_hz', 'band_hz',
+                         'severity', 'sensor_status', 'evidence', 'channels']
+    text = json.dumps(obj, allow_nan=False)
+    back = json.loads(text)
+    assert back['fault'] == 'outer_race' and back['sensor_status'] == 'nan'
+    assert back['channels']['s4']['kurtosis'] is None
+    assert set(back['severity']) >= {'velocity_rms_mm_s', 'iso_zone'}
+    assert 0.0 <= back['confidence'] <= 1.0
+
+
+def test_bad_arguments_are_rejected():
+    wa = analyze_window(np.random.default_rng(0).standard_normal((1, 10000)), fs_hz=FS,
+                        channel_names=['a'])
+    with pytest.raises(ValueError, match='shaft_hz must be a finite number > 0'):
+        diagnose(wa, bearing=G, shaft_hz=0.0)
+    with pytest.raises(TypeError, match='bearing must be a BearingGeometry'):
+        diagnose(wa, bearing='6206', shaft_hz=25.0)
+    with pytest.raises(ValueError, match='channel_names has 2 names for 1 channels'):
+        analyze_window(np.zeros((1, 100)), fs_hz=FS, channel_names=['a', 'b'])
+    with pytest.raises(ValueError, match=r'x must have shape \(channels, samples\)'):
+        analyze_window(np.zeros((1, 2, 100)), fs_hz=FS, channel_names=['a'])
+
+
+@pytest.mark.parametrize('cls, kwargs, text', [
+    (AnalysisConfig, {'band_selection': 'best'}, 'band_selection must be one of'),
+    (AnalysisConfig, {'band_selection': 'fixed'}, 'needs fixed_band_hz'),
+    (AnalysisConfig, {'fixed_band_hz': (500.0, 100.0)}, 'fixed_band_hz must satisfy'),
+    (AnalysisConfig, {'envelope_max_hz': -5.0}, 'envelope_max_hz must be a finite number'),
+    (AnalysisConfig, {'iso_group': 4}, 'iso_group/iso_support must be one of'),
+    (DiagnosisConfig, {'min_lines': 4}, 'min_lines must not exceed harmonics'),
+    (DiagnosisConfig, {'slip': 0.6}, r'slip must be in \[0, 0.5\)'),
+    (DiagnosisConfig, {'line_ratio': 1.0}, 'line_ratio must be > 1'),
+    (DiagnosisConfig, {'detect_score': 0.0}, 'detect_score must be a finite number > 0'),
+])
+def test_configs_reject_bad_values(cls, kwargs, text):
+    with pytest.raises(ValueError, match=text):
+        cls(**kwargs)
+
+
+def test_configs_are_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        DiagnosisConfig().slip = 0.1

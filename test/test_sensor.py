@@ -1,0 +1,109 @@
+"""Sensor validation: every fault yields its status, and no spectrum or fault call."""
+
+import numpy as np
+import pytest
+
+from bearing_monitor.core.analysis import analyze_window, diagnose
+from bearing_monitor.core.bearing import bearing_preset
+from bearing_monitor.core.sensor import SensorCheckConfig, check_sensor
+
+from test_envelope import impulse_train
+
+FS = 10000.0
+BPFO_6206 = bearing_preset('6206').frequencies(25.0).bpfo_hz
+
+
+def noise(n=10000, seed=0):
+    return np.random.default_rng(seed).standard_normal(n)
+
+
+def faulty():
+    """A clear outer-race signal: any rejected version of it must not be diagnosed."""
+    return impulse_train(BPFO_6206 * 0.985, seconds=1.0, seed=11)
+
+
+def corrupt(kind):
+    x = faulty()
+    n = x.size
+    t = np.arange(n) / FS
+    if kind == 'nan':
+        x[1234] = np.nan
+    elif kind == 'inf':
+        x[99] = np.inf
+    elif kind == 'flat':
+        x = np.full(n, 0.37)
+    elif kind == 'stuck':
+        x = np.full(n, 1.5)
+        x[::200] += 0.01
+    elif kind == 'clipped':
+        x = np.clip(x, -1.0, 1.0)
+    elif kind == 'dc_step':
+        x[n // 2:] += 8.0 * x.std()
+    elif kind == 'ski_slope':
+        x = x + 40.0 * x.std() * np.exp(-t / 0.3)
+    elif kind == 'too_short':
+        x = x[:3000]
+    return x
+
+
+EXPECTED = {'nan': 'nan', 'inf': 'nan', 'flat': 'flat', 'stuck': 'flat', 'clipped': 'clipped',
+            'dc_step': 'dc_step', 'ski_slope': 'ski_slope', 'too_short': 'too_short'}
+
+
+def test_good_signals_pass():
+    assert check_sensor(noise(), fs_hz=FS).status == 'ok'
+    assert check_sensor(faulty(), fs_hz=FS).status == 'ok'
+    t = np.arange(10000) / FS
+    assert check_sensor(np.sin(2 * np.pi * 25 * t), fs_hz=FS).status == 'ok'
+
+
+@pytest.mark.parametrize('kind', sorted(EXPECTED))
+def test_each_sensor_fault_has_its_status(kind):
+    check = check_sensor(corrupt(kind), fs_hz=FS)
+    assert check.status == EXPECTED[kind]
+    assert check.detail and not check.ok
+
+
+@pytest.mark.parametrize('kind', sorted(EXPECTED))
+def test_rejected_channel_gives_no_spectrum_and_no_fault_call(kind):
+    x = corrupt(kind)
+    wa = analyze_window(x[None], fs_hz=FS, channel_names=['s1'])
+    ch = wa.channels[0]
+    assert ch.sensor_status == EXPECTED[kind]
+    assert not np.any(ch.spectrum) and not np.any(ch.envelope_spectrum)
+    assert ch.kurtogram is None and ch.band_hz == (0.0, 0.0)
+    d = diagnose(wa, bearing=bearing_preset('6206'), shaft_hz=25.0)
+    assert d.fault == 'none' and d.frequency_hz is None and d.confidence == 0.0
+    assert d.sensor_status == EXPECTED[kind]
+    assert d.to_json_dict()['channels']['s1']['sensor_status'] == EXPECTED[kind]
+
+
+def test_one_bad_channel_does_not_stop_the_others():
+    good = faulty()
+    bad = corrupt('clipped')
+    wa = analyze_window(np.vstack([good, bad]), fs_hz=FS, channel_names=['s1', 's2'])
+    assert [c.sensor_status for c in wa.channels] == ['ok', 'clipped']
+    assert wa.channels[0].spectrum.shape == wa.channels[1].spectrum.shape
+    d = diagnose(wa, bearing=bearing_preset('6206'), shaft_hz=25.0)
+    assert d.fault == 'outer_race'
+    assert d.sensor_status == 'clipped'
+    assert d.channels['s2']['fault'] == 'none'
+
+
+def test_resolution_decides_too_short():
+    x = noise(4000)
+    assert check_sensor(x, fs_hz=FS).status == 'too_short'           # needs 5000 at 2 Hz
+    cfg = SensorCheckConfig(max_resolution_hz=4.0)
+    assert check_sensor(x, fs_hz=FS, config=cfg).status == 'ok'
+    assert '5000 needed' in check_sensor(x, fs_hz=FS).detail
+
+
+@pytest.mark.parametrize('field, value, text', [
+    ('min_samples', 3, 'min_samples must be an integer >= 16'),
+    ('max_resolution_hz', 0.0, 'max_resolution_hz must be finite and > 0'),
+    ('clip_fraction', 1.5, r'clip_fraction must be in \(0, 1\]'),
+    ('ski_slope_hz', float('nan'), 'ski_slope_hz must be finite'),
+])
+def test_config_rejects_bad_values(field, value, text):
+    with pytest.raises(ValueError, match=text):
+        SensorCheckConfig(**{field: value})
