@@ -1,0 +1,150 @@
+"""``bearing-monitor analyze``: every file format, the JSON object, reports, bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.io
+import scipy.io.wavfile
+
+from bearing_monitor import cli
+from bearing_monitor.recording import load_recording
+
+from test_diagnosis import CASES, FS, fault_signal
+
+KEYS = ['fault', 'frequency_hz', 'confidence', 'shaft_hz', 'band_hz', 'severity',
+        'sensor_status', 'evidence', 'channels']
+RATE = CASES['outer_race'][0]
+
+
+@pytest.fixture(scope='module')
+def signal():
+    return np.vstack([fault_signal(RATE, seed=1, seconds=2.0),
+                      np.random.default_rng(5).standard_normal(20000) * 0.4])
+
+
+def run(capsys, *argv):
+    code = cli.main(['analyze', *map(str, argv)])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def run_json(capsys, *argv):
+    code, out, err = run(capsys, *argv, '--json')
+    assert code == 0, err
+    return json.loads(out)
+
+
+def check_outer_race(obj):
+    assert list(obj) == KEYS
+    assert obj['fault'] == 'outer_race'
+    assert abs(obj['frequency_hz'] - RATE) / RATE < 0.005
+    assert obj['shaft_hz'] == pytest.approx(25.0)
+
+
+def test_npz_with_metadata(capsys, tmp_path, signal):
+    p = tmp_path / 'rig.npz'
+    np.savez(p, data=signal, fs_hz=FS, rpm=1500.0, units='m/s^2',
+             channel_names=np.array(['s1', 's2']))
+    obj = run_json(capsys, p, '--bearing', '6206')
+    check_outer_race(obj)
+    assert set(obj['channels']) == {'s1', 's2'}
+    assert obj['severity']['velocity_rms_mm_s'] > 0
+
+
+def test_npy_needs_fs_and_speed(capsys, tmp_path, signal):
+    p = tmp_path / 'rig.npy'
+    np.save(p, signal.T)                       # samples x channels is accepted too
+    check_outer_race(run_json(capsys, p, '--fs', FS, '--rpm', 1500, '--bearing', '6206'))
+    code, out, err = run(capsys, p, '--rpm', 1500, '--bearing', '6206')
+    assert code == 2 and '--fs' in err and err.count('\n') == 1
+
+
+@pytest.mark.parametrize('name, sep, header', [('rig.csv', ',', 'a,b'), ('rig.txt', ' ', ''),
+                                               ('rig', '\t', '')])
+def test_delimited_text(capsys, tmp_path, signal, name, sep, header):
+    p = tmp_path / name
+    np.savetxt(p, signal.T, delimiter=sep, header=header, comments='', fmt='%.6f')
+    obj = run_json(capsys, p, '--fs', FS, '--rpm', 1500, '--bearing', '6206', '--channel', 0)
+    check_outer_race(obj)
+    assert len(obj['channels']) == 1
+
+
+def test_wav(capsys, tmp_path, signal):
+    p = tmp_path / 'rig.wav'
+    pcm = np.round(signal.T / np.abs(signal).max() * 30000).astype(np.int16)
+    scipy.io.wavfile.write(p, int(FS), pcm)
+    rec = load_recording(p)
+    assert rec.fs_hz == FS and rec.data.shape == (2, 20000) and rec.units == 'unknown'
+    obj = run_json(capsys, p, '--rpm', 1500, '--bearing', '6206')
+    check_outer_race(obj)
+    assert obj['severity']['velocity_rms_mm_s'] is None
+
+
+def test_cwru_style_mat(capsys, tmp_path, signal):
+    p = tmp_path / '999.mat'
+    scipy.io.savemat(p, {'X999_DE_time': signal[0][:, None] / 9.80665,
+                         'X999_FE_time': signal[1][:, None] / 9.80665,
+                         'X999RPM': np.array([[1500]], dtype=np.uint16)})
+    rec = load_recording(p, fs_hz=FS)
+    assert rec.channel_names == ('DE',) and rec.units == 'g' and rec.shaft_hz == 25.0
+    assert rec.bearings == {'drive_end': {'preset': '6205', 'channels': ['DE']}}
+    check_outer_race(run_json(capsys, p, '--fs', FS, '--bearing', '6206'))
+
+
+def test_report_writes_the_four_pngs(capsys, tmp_path, signal):
+    p = tmp_path / 'rig.npz'
+    np.savez(p, data=signal, fs_hz=FS, rpm=1500.0)
+    code, out, err = run(capsys, p, '--bearing', '6206', '--report', tmp_path / 'rep')
+    assert code == 0, err
+    assert 'result: outer_race' in out
+    for name in ('signal', 'spectrum', 'kurtogram', 'envelope_spectrum'):
+        png = tmp_path / 'rep' / f'{name}.png'
+        assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+@pytest.mark.parametrize('case', ['missing_speed', 'unknown_bearing', 'no_bearing',
+                                  'unreadable', 'missing_file', 'bad_extension',
+                                  'bad_channel', 'bad_rpm', 'not_numeric'])
+def test_bad_input_exits_2_with_one_line(capsys, tmp_path, signal, case):
+    good = tmp_path / 'rig.npz'
+    np.savez(good, data=signal, fs_hz=FS)
+    argv = {
+        'missing_speed': [good, '--bearing', '6206'],
+        'unknown_bearing': [good, '--rpm', 1500, '--bearing', '6299'],
+        'no_bearing': [good, '--rpm', 1500],
+        'unreadable': [tmp_path / 'x.mat', '--rpm', 1500],
+        'missing_file': [tmp_path / 'nope.csv', '--fs', FS, '--rpm', 1500],
+        'bad_extension': [tmp_path / 'x.xyz', '--rpm', 1500],
+        'bad_channel': [good, '--rpm', 1500, '--bearing', '6206', '--channel', 'Q'],
+        'bad_rpm': [good, '--rpm', -3, '--bearing', '6206'],
+        'not_numeric': [tmp_path / 'x.csv', '--fs', FS, '--rpm', 1500, '--bearing', '6206'],
+    }[case]
+    (tmp_path / 'x.mat').write_bytes(b'not a mat file at all' * 10)
+    (tmp_path / 'x.xyz').write_text('1 2 3\n')
+    (tmp_path / 'x.csv').write_text('a,b\n1,2\nthree,4\n')
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert out == ''
+    assert err.startswith('bearing-monitor analyze: ') and err.count('\n') == 1
+    words = {'missing_speed': '--rpm', 'unknown_bearing': 'unknown bearing preset',
+             'no_bearing': '--bearing', 'unreadable': 'not a readable MATLAB file',
+             'missing_file': 'no such file', 'bad_extension': 'unknown file type',
+             'bad_channel': "no channel 'Q'", 'bad_rpm': '--rpm must be finite and > 0',
+             'not_numeric': 'not numeric'}
+    assert words[case] in err
+
+
+@pytest.mark.timeout(60)
+def test_console_process_exit_codes(tmp_path, shared_data):
+    exe = [sys.executable, '-m', 'bearing_monitor.cli', 'analyze']
+    ok = subprocess.run(exe + [str(shared_data / 'cwru' / '3007.mat'), '--rpm', '1750',
+                               '--json'], capture_output=True, text=True, timeout=50)
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads(ok.stdout)['fault'] == 'ball'
+    bad = subprocess.run(exe + [str(shared_data / 'cwru' / '3007.mat'), '--json'],
+                         capture_output=True, text=True, timeout=50)
+    assert bad.returncode == 2 and bad.stdout == ''
+    assert bad.stderr.strip().count('\n') == 0 and '--rpm' in bad.stderr
