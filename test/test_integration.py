@@ -147,8 +147,8 @@ def rig(ros_domain: int, tmp_path: pathlib.Path):
         procs.log(m) for m in bad)
 
 
-def _start_chain(procs: Procs, *sim_params: str) -> None:
-    procs.start('diagnosis_node')
+def _start_chain(procs: Procs, *sim_params: str, diagnosis: tuple[str, ...] = ()) -> None:
+    procs.start('diagnosis_node', *diagnosis)
     procs.start('envelope_node')
     procs.start('simulator_node', f'speedup:={SPEEDUP}', *sim_params)
 
@@ -157,7 +157,9 @@ def _start_chain(procs: Procs, *sim_params: str) -> None:
 @pytest.mark.parametrize('model', ['contact', 'paper'])
 def test_outer_race_detected_within_10_s(rig, model: str) -> None:
     probe, procs = rig
-    _start_chain(procs, f'model:={model}', 'front_defect:=outer_race')
+    # paper mode: the defect shows as BPFO lines in the raw spectrum (paper Fig. 9)
+    raw = ('raw_spectrum:=true',) if model == 'paper' else ()
+    _start_chain(procs, f'model:={model}', 'front_defect:=outer_race', diagnosis=raw)
     found = probe.spin_until(lambda: probe.first('front', {'WARN', 'ERROR'}) is not None
                              and probe.truth is not None and probe.faults, 60.0)
     assert found, f'no front WARN/ERROR; statuses {probe.statuses[-4:]}\n' + \

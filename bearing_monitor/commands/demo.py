@@ -75,7 +75,9 @@ def run(args: argparse.Namespace) -> int:
             Parameter('model', value=args.model), Parameter('front_defect', value=args.fault),
             Parameter('seed', value=int(args.seed)),
             Parameter('speedup', value=float(args.speedup))])
-        nodes += [sim, EnvelopeNode(), DiagnosisNode()]
+        # paper mode: the defect shows as BPFO lines in the raw spectrum (paper Fig. 9)
+        diag_params = [Parameter('raw_spectrum', value=args.model == 'paper')]
+        nodes += [sim, EnvelopeNode(), DiagnosisNode(parameter_overrides=diag_params)]
         probe = rclpy.create_node('bearing_monitor_demo')
         nodes.append(probe)
         for node in nodes:

@@ -11,6 +11,7 @@ runs :func:`bearing_monitor.core.analysis.analyze_window` on the last
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from typing import Any
@@ -38,7 +39,11 @@ class EnvelopeNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('envelope_node', **kwargs)
         self._stream: StreamConfig = declare_config(self, StreamConfig, ranges=STREAM_RANGES)
-        self._analysis: AnalysisConfig = declare_config(self, AnalysisConfig)
+        band = declare(self, 'fixed_band_hz', [0.0, 0.0],
+                       'Demodulation band (low, high) Hz used when band_selection is fixed; '
+                       '[0, 0] = none')
+        self._analysis: AnalysisConfig = declare_config(
+            self, AnalysisConfig, defaults={'fixed_band_hz': self._band(band)})
         depth = int(declare(self, 'qos_depth', 100,
                             'History depth of the subscription and of the outputs',
                             read_only=True, value_range=(1, 100_000)))
@@ -83,10 +88,27 @@ class EnvelopeNode(Node):
         """The window buffer (its counters tell lost / out-of-order blocks)."""
         return self._buffer
 
+    @staticmethod
+    def _band(band: Any) -> tuple[float, float] | None:
+        band = [float(b) for b in band]
+        if len(band) != 2:
+            msg = f'fixed_band_hz must hold two values (low, high) Hz (got {band})'
+            raise ValueError(msg)
+        return None if band == [0.0, 0.0] else (band[0], band[1])
+
     def _on_set(self, params: list) -> Any:
         try:
             stream, rest = config_from_changes(self._stream, params)
-            analysis, _ = config_from_changes(self._analysis, rest)
+            base = self._analysis
+            for p in rest:
+                if p.name == 'fixed_band_hz':
+                    base = dataclasses.replace(base, band_selection='negentropy',
+                                               fixed_band_hz=self._band(p.value))
+            analysis, _ = config_from_changes(base, [p for p in rest
+                                                     if p.name != 'fixed_band_hz'])
+            if not any(p.name == 'band_selection' for p in rest):
+                analysis = dataclasses.replace(analysis,
+                                               band_selection=self._analysis.band_selection)
         except (ValueError, TypeError) as exc:
             return rejected(str(exc))
         if stream != self._stream:

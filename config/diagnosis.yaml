@@ -1,0 +1,22 @@
+# diagnosis_node parameters. declare_windows .. error_zones: bearing_monitor.core.streaming.
+# TrackerConfig; harmonics .. prior_margin: bearing_monitor.core.analysis.DiagnosisConfig.
+diagnosis_node:
+  ros__parameters:
+    declare_windows: 3          # a fault is declared after 3 consecutive windows show it
+    clear_windows: 3            # ... and cleared after 3 that do not
+    min_confidence: 0.5
+    error_zones: [C, D]         # ISO 20816 zones turning a declared fault into ERROR
+    data_timeout_s: 3.0         # no analysed window for this long -> STALE
+    harmonics: 3
+    line_ratio: 3.0
+    detect_score: 4.0
+    # raw_spectrum: the paper model's defect shows as BPFO lines in the raw spectrum
+    # (paper Fig. 9), so the simulated paper rig needs it (bearing-monitor demo --model paper
+    # sets it); off for real machines, where raw lines are not specific to bearings.
+    raw_spectrum: false
+    raw_max_hz: 500.0
+    # fallback rig until /bearing/rig arrives
+    bearing_names: [front, rear]
+    bearing_presets: ['6206', '6206']
+    bearing_channels: ['s1,s2', 's3,s4']
+    shaft_speed_hz: 25.0
