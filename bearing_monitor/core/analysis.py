@@ -134,9 +134,9 @@ class AnalysisConfig:
         elif self.band_selection == 'fixed':
             msg = "band_selection='fixed' needs fixed_band_hz (got None)"
             raise ValueError(msg)
-        if not isinstance(self.kurtogram_max_level, int) or not 0 <= self.kurtogram_max_level <= 10:
-            msg = f'kurtogram_max_level must be an integer in [0, 10] (got ' \
-                  f'{self.kurtogram_max_level!r})'
+        level = self.kurtogram_max_level
+        if not isinstance(level, int) or isinstance(level, bool) or not 0 <= level <= 10:
+            msg = f'kurtogram_max_level must be an integer in [0, 10] (got {level!r})'
             raise ValueError(msg)
         _positive('min_bandwidth_hz', self.min_bandwidth_hz, allow_zero=True)
         for name in ('envelope_max_hz', 'envelope_segment_s', 'spectrum_segment_s'):

@@ -137,8 +137,9 @@ def band_statistics(spec: npt.NDArray[np.complex128], n_bands: int, *, df_hz: fl
         msg = f'spectrum of {m} bins cannot be split into {n_bands} bands'
         raise ValueError(msg)
     lead = spec.shape[:-1]
+    # Single precision is ample for band statistics and halves the FFT cost.
     length = scipy.fft.next_fast_len(2 * nb, real=False)
-    buf = np.zeros((*lead, n_bands, length), dtype=np.complex128)
+    buf = np.zeros((*lead, n_bands, length), dtype=np.complex64)
     buf[..., :nb] = spec[..., 1:1 + nb * n_bands].reshape(*lead, n_bands, nb)
     c = scipy.fft.ifft(buf, axis=-1)
     p = c.real ** 2 + c.imag ** 2
@@ -150,13 +151,14 @@ def band_statistics(spec: npt.NDArray[np.complex128], n_bands: int, *, df_hz: fl
     ses = ses.real ** 2 + ses.imag ** 2
     k0 = max(1, int(math.ceil(ses_range_hz[0] / df_hz)))
     k1 = min(nb, ses.shape[-1] - 1, int(math.floor(ses_range_hz[1] / df_hz)))
+    sk = sk.astype(np.float64)
     if k1 - k0 < 4:
         return sk, np.zeros_like(sk), nb
     q = ses[..., k0:k1 + 1]
     mean = q.mean(axis=-1, keepdims=True)
     with np.errstate(invalid='ignore', divide='ignore'):
         q = np.where(mean > 0, q / mean, 1.0)
-        neg = np.mean(q * np.log(np.where(q > 0, q, 1.0)), axis=-1)
+        neg = np.mean(q * np.log(np.where(q > 0, q, 1.0)), axis=-1, dtype=np.float64)
     return sk, neg, nb
 
 
@@ -212,15 +214,20 @@ def fast_kurtogram(x: npt.ArrayLike, *, fs_hz: float, max_level: int = 4,
     for level, n_bands in kurtogram_levels(max_level):
         if (spec.shape[-1] - 1) // n_bands < 4:
             break
-        sk, neg, nb = band_statistics(spec, n_bands, df_hz=df, ses_range_hz=ses_range_hz)
+        nb = (spec.shape[-1] - 1) // n_bands
         lo = (0.5 + np.arange(n_bands) * nb) * df
         hi = np.minimum(lo + nb * df, fs_hz / 2.0)
         ok = (hi - lo >= min_bandwidth_hz) & (lo + 0.5 * df >= min_frequency_hz)
+        if not ok.any():
+            # Too narrow everywhere: not a candidate, so not worth computing.
+            levels.append(level)
+            sk_grids.append(np.full((n_ch, n_bands), np.nan))
+            neg_grids.append(np.full((n_ch, n_bands), np.nan))
+            continue
+        sk, neg, nb = band_statistics(spec, n_bands, df_hz=df, ses_range_hz=ses_range_hz)
         levels.append(level)
         sk_grids.append(np.where(ok, sk, np.nan))
         neg_grids.append(np.where(ok, neg, np.nan))
-        if not ok.any():
-            continue
         score = np.where(ok, sk if criterion == 'kurtosis' else neg, -np.inf)
         j = np.argmax(score, axis=-1)
         for c in range(n_ch):
