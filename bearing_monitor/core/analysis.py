@@ -22,6 +22,7 @@ explains each choice and shows the results on the real recordings.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -378,6 +379,11 @@ class DiagnosisConfig:
         to a bearing fault on real machines.
     raw_max_hz : float
         Upper frequency of the raw-spectrum search, Hz.
+    raw_weight : float
+        Factor on raw-spectrum family scores. Raw lines are less specific
+        than envelope lines: a healthy bearing already vibrates at BPFO
+        through its varying compliance (the paper's stiffness model does so
+        without a defect, at about half the score of a defective one).
     mask_shaft : bool
         Shaft harmonics cannot count as fault lines.
     prior_margin : float
@@ -397,6 +403,7 @@ class DiagnosisConfig:
     confidence_scale: float = 0.5
     raw_spectrum: bool = False
     raw_max_hz: float = 500.0
+    raw_weight: float = 0.5
     mask_shaft: bool = True
     prior_margin: float = 1.0
 
@@ -419,7 +426,7 @@ class DiagnosisConfig:
                 msg = f'{name} must be in [0, 0.5) (got {v!r})'
                 raise ValueError(msg)
         for name in ('background_hz', 'detect_score', 'confidence_scale', 'raw_max_hz',
-                     'prior_margin'):
+                     'prior_margin', 'raw_weight'):
             _positive(name, getattr(self, name))
         if not isinstance(self.line_ratio, (int, float)) or not self.line_ratio > 1:
             msg = f'line_ratio must be > 1 (got {self.line_ratio!r})'
@@ -638,6 +645,7 @@ def diagnose(analysis: WindowAnalysis, *, bearing: BearingGeometry, shaft_hz: fl
             top = min(raw.size, int(config.raw_max_hz / ch.spectrum_df_hz) + 1)
             for k, m in _match_spectrum(raw[:top], ch.spectrum_df_hz, bearing, shaft_hz,
                                         config).items():
+                m = dataclasses.replace(m, score=m.score * config.raw_weight)
                 if _effective(m, config) > _effective(matches[k][1], config):
                     matches[k] = ('spectrum', m, ch.spectrum_df_hz)
         scores = {k: _effective(m, config) for k, (_, m, _) in matches.items()}
