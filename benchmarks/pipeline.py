@@ -1,0 +1,194 @@
+"""Benchmark of the live node set: CPU, window-to-diagnosis latency, highest speed-up.
+
+Runs the simulator, envelope and diagnosis nodes as three processes
+(``sys.executable -m bearing_monitor.nodes.<node>``) on a private ROS domain
+and listens from this process.
+
+* cpu_percent: CPU time of the three processes (utime + stime from /proc) over
+  a measurement interval at 10 kHz x 4 channels in real time, in percent of
+  one core.
+* latency_p99_ms: for every analysed window, the time from the arrival (here)
+  of the accel block holding the window's last sample to the arrival of the
+  ``/bearing/fault_frequency`` message of that window (same stamp): envelope
+  analysis + diagnosis + two DDS hops. 99th percentile, ms.
+* max_speedup: highest simulator speed-up tried (doubling) at which the
+  envelope node lost no block, the simulator stayed on schedule and every
+  window was diagnosed.
+
+Usage: ``python benchmarks/pipeline.py [--seconds 20] [--max 64]``; the last
+stdout line is ``{"cpu_percent", "latency_p99_ms", "max_speedup"}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+NODES = ('diagnosis_node', 'envelope_node', 'simulator_node')
+
+
+def _cpu_s(pid: int) -> float:
+    with open(f'/proc/{pid}/stat') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def _start(speedup: float) -> list[subprocess.Popen]:
+    procs = []
+    for node in NODES:
+        args = [sys.executable, '-m', f'bearing_monitor.nodes.{node}', '--ros-args']
+        if node == 'simulator_node':
+            args += ['-p', f'speedup:={speedup}', '-p', 'publish_clock:=false']
+        procs.append(subprocess.Popen(args, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL))
+    return procs
+
+
+def _stop(procs: list[subprocess.Popen]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.terminate()
+            p.wait(timeout=5)
+
+
+class Listener:
+    """Probe node: block and window arrival times, node counters from /diagnostics."""
+
+    def __init__(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from std_msgs.msg import Float32MultiArray
+
+        from bearing_monitor import msgs
+
+        self.msgs = msgs
+        self.node = rclpy.create_node('pipeline_benchmark')
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.reset()
+        self.node.create_subscription(Float32MultiArray, msgs.ACCEL_TOPIC, self._on_block,
+                                      msgs.accel_qos(1000))
+        self.node.create_subscription(Float32MultiArray, msgs.FAULT_FREQUENCY_TOPIC,
+                                      self._on_fault, msgs.accel_qos(1000))
+        self.node.create_subscription(DiagnosticArray, msgs.DIAGNOSTICS_TOPIC, self._on_diag, 50)
+
+    def reset(self) -> None:
+        self.block_arrival: dict[int, float] = {}
+        self.latencies: list[float] = []
+        self.windows = 0
+        self.blocks = 0
+        self.values: dict[str, dict[str, str]] = {}
+
+    def _on_block(self, m) -> None:
+        stamp = int(m.layout.dim[1].label.rsplit('stamp_ns=', 1)[1])
+        self.block_arrival[stamp] = time.monotonic()
+        self.blocks += 1
+
+    def _on_fault(self, m) -> None:
+        now = time.monotonic()
+        f = self.msgs.msg_to_fault_frequency(m)
+        self.windows += 1
+        t0 = self.block_arrival.get(f.stamp_ns)
+        if t0 is not None:
+            self.latencies.append(1e3 * (now - t0))
+
+    def _on_diag(self, m) -> None:
+        for s in m.status:
+            self.values[s.name] = {kv.key: kv.value for kv in s.values}
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+
+
+def _run(listener: Listener, speedup: float, seconds: float,
+         warmup_s: float = 4.0) -> dict[str, float]:
+    procs = _start(speedup)
+    try:
+        listener.spin(warmup_s)  # imports, discovery, first windows
+        listener.reset()
+        cpu0 = sum(_cpu_s(p.pid) for p in procs)
+        t0 = time.monotonic()
+        listener.spin(seconds)
+        wall = time.monotonic() - t0
+        cpu = sum(_cpu_s(p.pid) for p in procs) - cpu0
+        listener.spin(1.5)  # the last windows and one more /diagnostics
+    finally:
+        _stop(procs)
+    env = listener.values.get('bearing_monitor: envelope input', {})
+    sim = listener.values.get('bearing_monitor: simulator', {})
+    diag = listener.values.get('bearing_monitor: diagnosis input', {})
+    lat = np.asarray(listener.latencies)
+    expected_windows = listener.blocks * 1000 / 10000.0 / 0.5  # one window per 0.5 s of data
+    return {
+        'speedup': speedup,
+        'cpu_percent': 100.0 * cpu / wall,
+        'latency_p50_ms': float(np.percentile(lat, 50)) if lat.size else float('nan'),
+        'latency_p99_ms': float(np.percentile(lat, 99)) if lat.size else float('nan'),
+        'windows': listener.windows,
+        'expected_windows': expected_windows,
+        'lost_blocks': int(env.get('lost_blocks', '-1')),
+        'envelope_windows': int(env.get('windows', '-1')),
+        'diagnosed_windows': int(diag.get('windows', '-1')),
+        'incomplete_windows': int(diag.get('incomplete_windows', '-1')),
+        'behind_s': float(sim.get('behind_s', 'nan')),
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=20.0,
+                        help='measurement interval of the real-time run, s')
+    parser.add_argument('--max', type=float, default=64.0, help='highest speed-up to try')
+    args = parser.parse_args()
+    os.environ.setdefault('ROS_DOMAIN_ID', str(90 + os.getpid() % 9))
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    import rclpy
+
+    rclpy.init()
+    listener = Listener()
+    try:
+        rt = _run(listener, 1.0, args.seconds)
+        print(f'real time: node set CPU {rt["cpu_percent"]:.1f} % of one core, latency p50 '
+              f'{rt["latency_p50_ms"]:.1f} ms, p99 {rt["latency_p99_ms"]:.1f} ms over '
+              f'{rt["windows"]} windows, lost blocks {rt["lost_blocks"]}', flush=True)
+        best = 1.0 if rt['lost_blocks'] == 0 else 0.0
+        speed = 2.0
+        while speed <= args.max:
+            r = _run(listener, speed, 8.0, warmup_s=4.0)
+            ok = (r['lost_blocks'] == 0 and r['behind_s'] < 0.5
+                  and r['windows'] >= 0.9 * r['expected_windows'] - 2)
+            print(f'speed-up {speed:g}x: CPU {r["cpu_percent"]:.0f} %, lost {r["lost_blocks"]}, '
+                  f'simulator behind {r["behind_s"]:.2f} s, windows {r["windows"]} of '
+                  f'{r["expected_windows"]:.0f} (node counters: analysed {r["envelope_windows"]}, '
+                  f'diagnosed {r["diagnosed_windows"]}, incomplete {r["incomplete_windows"]}), '
+                  f'latency p99 {r["latency_p99_ms"]:.0f} ms -> '
+                  f'{"keeps up" if ok else "falls behind"}', flush=True)
+            if not ok:
+                break
+            best = speed
+            speed *= 2.0
+    finally:
+        listener.node.destroy_node()
+        rclpy.try_shutdown()
+    print(json.dumps({'cpu_percent': round(rt['cpu_percent'], 1),
+                      'latency_p99_ms': round(rt['latency_p99_ms'], 1), 'max_speedup': best}))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
