@@ -87,7 +87,7 @@ def test_ims_every_channel_is_healthy(capsys, shared_data, name):
     for ch, e in r['channels'].items():
         assert e['sensor_status'] == 'ok', ch
         assert e['fault'] == 'none', ch
-        assert max(e['scores'].values()) < 4.0, (ch, e['scores'])
+        assert max(e['scores'].values()) < 3.5, (ch, e['scores'])
 
 
 @pytest.mark.timeout(60)

@@ -366,7 +366,10 @@ class DiagnosisConfig:
     min_lines : int
         Significant harmonics a family needs (one line alone is not a family).
     detect_score : float
-        Family score at which a fault is called (confidence 0.5).
+        Family score at which a fault is called (confidence 0.5). On the
+        real recordings the healthy IMS channels and the wrong kinds of the
+        CWRU records score at most 2.6 and the diagnosable CWRU records at
+        least 4.2; 3.5 sits in that gap.
     confidence_scale : float
         Logistic width of the confidence around ``detect_score``.
     raw_spectrum : bool
@@ -382,8 +385,10 @@ class DiagnosisConfig:
     raw_weight : float
         Factor on raw-spectrum family scores. Raw lines are less specific
         than envelope lines: a healthy bearing already vibrates at BPFO
-        through its varying compliance (the paper's stiffness model does so
-        without a defect, at about half the score of a defective one).
+        through its varying compliance. The paper's stiffness model does so
+        without a defect, with raw scores about half those of its defect
+        case; 0.4 keeps the healthy case (weighted 2.6-2.9) below and the
+        defect (5.1) above ``detect_score``.
     mask_shaft : bool
         Shaft harmonics cannot count as fault lines.
     prior_margin : float
@@ -399,11 +404,11 @@ class DiagnosisConfig:
     max_ratio: float = 100.0
     background_hz: float = 10.0
     min_lines: int = 2
-    detect_score: float = 4.0
+    detect_score: float = 3.5
     confidence_scale: float = 0.5
     raw_spectrum: bool = False
     raw_max_hz: float = 500.0
-    raw_weight: float = 0.5
+    raw_weight: float = 0.4
     mask_shaft: bool = True
     prior_margin: float = 1.0
 
