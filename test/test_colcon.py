@@ -81,8 +81,8 @@ def test_node_starts_from_install(workspace: pathlib.Path, ros_domain: int) -> N
     exe = prefix / 'lib' / 'bearing_monitor' / 'simulator_node'
     config = prefix / 'share' / 'bearing_monitor' / 'config' / 'paper_rig.yaml'
     proc = subprocess.Popen([str(exe), '--ros-args', '--params-file', str(config),
-                             '-p', 'max_blocks:=3'], env=env, cwd=workspace, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                             '-p', 'max_blocks:=3'], env=env, cwd=workspace,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         line = ''
         deadline = time.monotonic() + 60.0

@@ -199,3 +199,25 @@ def test_healthy_stays_ok_then_stale_when_simulator_stops(rig) -> None:
     assert stale[0][3].startswith('no data for ')
     # SIGTERM stops a node cleanly too
     assert procs.stop('envelope_node', signal.SIGTERM) == 0
+
+
+@pytest.mark.timeout(120)
+def test_demo_command_reports_detected_vs_expected(ros_domain: int) -> None:
+    import json
+
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    out = subprocess.run([sys.executable, '-m', 'bearing_monitor.cli', 'demo', '--duration', '5',
+                          '--speedup', '4', '--fault', 'inner_race', '--json'],
+                         capture_output=True, text=True, timeout=100, env=env)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert set(result) >= {'fault', 'detected_hz', 'expected_hz', 'status'}
+    assert result['fault'] == 'inner_race'
+    assert result['status'] in ('WARN', 'ERROR')
+    assert abs(result['detected_hz'] - result['expected_hz']) / result['expected_hz'] < 0.005
+    assert 'front bearing: detected inner_race at' in out.stderr
+    bad = subprocess.run([sys.executable, '-m', 'bearing_monitor.cli', 'demo', '--duration',
+                          '-1'], capture_output=True, text=True, timeout=60, env=env)
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == 'bearing-monitor demo: --duration must be in [0.5, 3600] s ' \
+        '(got -1.0)'
