@@ -34,13 +34,17 @@ __all__ = [
     'MAX_BLOCK_VALUES',
     'RigInfo',
     'StreamConfig',
+    'StreamCounters',
     'StreamResult',
     'TrackerConfig',
     'Window',
     'WindowBuffer',
+    'analyze_stream_window',
+    'channels_from_topics',
     'diagnose_window',
     'run_stream',
     'transported',
+    'window_status',
 ]
 
 #: Largest number of values (channels x samples) accepted in one block: 64 s of
