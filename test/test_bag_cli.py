@@ -213,11 +213,13 @@ class _DiagnosticsListener:
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.faults: dict[str, dict[str, str]] = {}
+        self.statuses: dict[str, tuple[str, dict[str, str]]] = {}
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
 
     def _on_diag(self, msg) -> None:
         for status in msg.status:
             values = {kv.key: kv.value for kv in status.values}
+            self.statuses[status.name] = (status.message, values)
             if 'fault' in values and status.name.endswith(' bearing'):
                 bearing = status.name.split(': ', 1)[-1].removesuffix(' bearing')
                 self.faults[bearing] = values
@@ -237,19 +239,37 @@ class _DiagnosticsListener:
 
 def _replay_diagnosis(bag: pathlib.Path, *, rate: float = 1.0, timeout: float = 60.0,
                       ) -> dict[str, dict[str, str]]:
-    """Play ``bag`` into separate envelope and diagnosis node processes; their verdict."""
+    """Play ``bag`` into separate envelope and diagnosis node processes; their verdict.
+
+    Playing starts once both nodes are up (their /diagnostics are seen); the
+    verdict is taken once the diagnosis node has decided on the bag's last
+    analysis window (the count run_stream gives offline), so a slow machine
+    only makes the test slower.
+    """
+    from bearing_monitor.core.streaming import run_stream
+
+    stream = read_stream(bag)
+    windows = run_stream(stream.blocks, stream.rig).counters.windows
     nodes = [_Child('-m', 'bearing_monitor.nodes.envelope_node'),
              _Child('-m', 'bearing_monitor.nodes.diagnosis_node')]
     listener = _DiagnosticsListener()
     try:
+        ready = ('bearing_monitor: envelope input', 'bearing_monitor: diagnosis input')
+        listener.spin_while(lambda: not all(n in listener.statuses for n in ready), 60.0)
+        assert all(n in listener.statuses for n in ready), listener.statuses
+        # Envelope node: accel + rig, diagnosis node: rig.
         player = _Child('-m', 'bearing_monitor.cli', 'play', str(bag), '--rate', str(rate),
-                        '--delay', '2.0')
+                        '--wait-for-subscribers', '3', '--delay', '0.5')
         listener.spin_while(lambda: player.proc.poll() is None, timeout)
         _, err = player.stop()
         assert player.proc.returncode == 0, err
-        # The diagnosis node publishes /diagnostics at 1 Hz: let the last window's
-        # decision come through.
-        settle = time.monotonic() + 2.5
+
+        def diagnosed() -> int:
+            return int(listener.statuses['bearing_monitor: diagnosis input'][1]['windows'])
+
+        listener.spin_while(lambda: diagnosed() < windows, 30.0)
+        assert diagnosed() == windows, listener.statuses
+        settle = time.monotonic() + 1.5  # one more 1 Hz /diagnostics with the last decision
         listener.spin_while(lambda: time.monotonic() < settle, 5.0)
     finally:
         listener.close()
@@ -297,3 +317,72 @@ def test_record_play_diagnosis_round_trip(ros_domain: int, tmp_path: pathlib.Pat
     faults = _replay_diagnosis(out)
     assert faults['front']['fault'] == 'inner_race', faults
     assert abs(float(faults['front']['found_hz']) - offline.frequency_hz) < 0.5
+
+
+# ------------------------------------------------------------------ samples diagnose
+
+def _analyze(path: pathlib.Path) -> dict:
+    result = _cli('analyze', str(path), '--json')
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def test_sample_bags_analyze_to_their_fault() -> None:
+    for name, fault in SAMPLE_FAULTS.items():
+        verdict = _analyze(SAMPLES / name)
+        assert verdict['fault'] == fault, (name, verdict['fault'])
+        truth = read_stream(SAMPLES / name).truth['bearings']['front']
+        if fault != 'none':
+            # The simulated (slipped) line, within two envelope bins.
+            assert abs(verdict['frequency_hz'] - truth['fault_hz']) < 0.6, name
+
+
+@pytest.mark.timeout(90)
+@pytest.mark.parametrize('name', sorted(SAMPLE_FAULTS))
+def test_sample_bag_replays_to_its_fault(ros_domain: int, name: str) -> None:
+    from bearing_monitor.core.streaming import run_stream
+
+    stream = read_stream(SAMPLES / name)
+    offline = run_stream(stream.blocks, stream.rig).final
+    faults = _replay_diagnosis(SAMPLES / name, rate=2.0)
+    assert faults['front']['fault'] == SAMPLE_FAULTS[name], faults
+    # The nodes on the replay decide what the offline chain decides on the bag.
+    for bearing, decision in offline.items():
+        assert faults[bearing]['fault'] == decision.fault, (bearing, faults)
+        if decision.frequency_hz is not None:
+            assert float(faults[bearing]['found_hz']) == pytest.approx(decision.frequency_hz,
+                                                                       abs=0.01)
+
+
+# ------------------------------------------------------------------ real recording import
+
+@pytest.mark.timeout(120)
+def test_imported_cwru_record_replays_to_the_mat_diagnosis(ros_domain: int,
+                                                           shared_data: pathlib.Path,
+                                                           tmp_path: pathlib.Path) -> None:
+    mat = shared_data / 'cwru' / '107.mat'  # 0.007 in inner-race fault, 1748 rpm
+    out = tmp_path / 'cwru107'
+    result = _cli('import', str(mat), str(out))
+    assert result.returncode == 0, result.stderr
+    stream = read_stream(out)
+    assert stream.rig.sample_rate_hz == 12000.0
+    assert stream.rig.shaft_hz == pytest.approx(1748 / 60)
+    assert stream.rig.bearings == {'drive_end': {'preset': '6205', 'channels': ('DE',)}}
+    # Every sample kept (the last block holds the remainder), converted g -> m/s^2.
+    from bearing_monitor.recording import load_recording
+
+    rec = load_recording(mat)
+    n = sum(b.n_samples for b in stream.blocks)
+    assert n == rec.data.shape[1]
+    assert stream.blocks[0].data[0, 0] == pytest.approx(rec.data[0, 0] * 9.80665, rel=1e-6)
+
+    from_mat = _analyze(mat)
+    from_bag = _analyze(out)
+    assert from_mat['fault'] == 'inner_race'
+    assert from_bag['fault'] == from_mat['fault']
+    assert from_bag['frequency_hz'] == pytest.approx(from_mat['frequency_hz'], abs=1e-3)
+
+    faults = _replay_diagnosis(out, rate=2.5)
+    assert faults['drive_end']['fault'] == from_mat['fault'], faults
+    assert float(faults['drive_end']['found_hz']) == pytest.approx(from_mat['frequency_hz'],
+                                                                   abs=0.5)

@@ -76,7 +76,8 @@ def write_stream_bag(out: str | os.PathLike, data: np.ndarray, *, fs_hz: float,
     truth
         ``/bearing/truth`` payload (simulator ground truth) or None.
     block_samples
-        Samples per block (default ``round(fs_hz / 10)``: 0.1 s).
+        Samples per block (default ``round(fs_hz / 10)``: 0.1 s); the last
+        block holds the remainder.
     compression
         ``'zstd'`` or ``'none'``.
     start_ns
@@ -98,8 +99,8 @@ def write_stream_bag(out: str | os.PathLike, data: np.ndarray, *, fs_hz: float,
     if block < 1:
         msg = f'block_samples must be >= 1 (got {block})'
         raise ConfigError(msg)
-    if n_total < block:
-        msg = f'recording has {n_total} samples, fewer than one block of {block}'
+    if n_total < 1:
+        msg = 'recording has no samples'
         raise InputError(msg)
     rig_msg = msgs.rig_to_msg(rig)
     truth_msg = msgs.truth_to_msg(truth) if truth is not None else None
@@ -113,14 +114,16 @@ def write_stream_bag(out: str | os.PathLike, data: np.ndarray, *, fs_hz: float,
         bag.add_topic(msgs.ACCEL_TOPIC, msgs.TOPIC_TYPES[msgs.ACCEL_TOPIC],
                       qos_profiles=stream_qos)
         next_meta_ns = start_ns
-        for k in range(n_total // block):
-            stamp = start_ns + int(round(((k + 1) * block - 1) / fs_hz * 1e9))
+        # The last block may be shorter: every sample of the recording is kept.
+        for k in range(-(-n_total // block)):
+            end = min((k + 1) * block, n_total)
+            stamp = start_ns + int(round((end - 1) / fs_hz * 1e9))
             while next_meta_ns <= stamp:
                 bag.write(msgs.RIG_TOPIC, next_meta_ns, canonical_cdr(rig_msg))
                 if truth_msg is not None:
                     bag.write(msgs.TRUTH_TOPIC, next_meta_ns, canonical_cdr(truth_msg))
                 next_meta_ns += 1_000_000_000
-            chunk = data[:, k * block:(k + 1) * block]
+            chunk = data[:, k * block:end]
             accel = msgs.accel_to_msg(chunk, fs_hz=fs_hz, channel_names=channel_names, seq=k,
                                       stamp_ns=stamp)
             bag.write(msgs.ACCEL_TOPIC, stamp, canonical_cdr(accel))

@@ -35,6 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--delay', type=float, default=1.0, metavar='S',
                         help='wait S seconds after creating the publishers, so that '
                              'subscribers discover them (default 1.0)')
+    parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+                        help='before playing, wait (up to 60 s) until N subscriptions in '
+                             'all are matched to the played topics, e.g. 3 for the envelope '
+                             'node (accel, rig) and the diagnosis node (rig)')
 
 
 def _qos(profile: dict | None):
@@ -65,6 +69,9 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.delay) and args.delay >= 0):
         msg = f'--delay must be >= 0 seconds (got {args.delay})'
         raise ConfigError(msg)
+    if args.wait_for_subscribers < 0:
+        msg = f'--wait-for-subscribers must be >= 0 (got {args.wait_for_subscribers})'
+        raise ConfigError(msg)
 
     from bearing_monitor.bag.reader import open_bag
     from bearing_monitor.commands.record import _msg_class
@@ -83,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
     topics = bag.topics
 
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.signals import SignalHandlerOptions
 
     stop = {'flag': False}
@@ -121,6 +129,16 @@ def run(args: argparse.Namespace) -> int:
     first = messages[0].log_time_ns
     sent = 0
     try:
+        deadline = time.monotonic() + 60.0
+        while (not stop['flag'] and time.monotonic() < deadline
+               and sum(p.get_subscription_count() for p in publishers.values())
+               < args.wait_for_subscribers):
+            time.sleep(0.02)
+        matched = sum(p.get_subscription_count() for p in publishers.values())
+        if matched < args.wait_for_subscribers:
+            msg = (f'only {matched} of {args.wait_for_subscribers} subscriptions matched '
+                   'within 60 s')
+            raise InputError(msg)
         deadline = time.monotonic() + args.delay
         while not stop['flag'] and time.monotonic() < deadline:
             time.sleep(0.02)
@@ -147,10 +165,11 @@ def run(args: argparse.Namespace) -> int:
                     sent += 1
             if not args.loop:
                 break
-        # Let reliable writers hand the last samples over before tearing down.
-        deadline = time.monotonic() + 0.5
-        while not stop['flag'] and time.monotonic() < deadline:
-            time.sleep(0.02)
+        # Reliable writers hand the last samples over before the node goes away.
+        for pub in publishers.values():
+            if stop['flag']:
+                break
+            pub.wait_for_all_acked(Duration(seconds=5))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
