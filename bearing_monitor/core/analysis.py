@@ -394,23 +394,31 @@ class DiagnosisConfig:
     prior_margin : float
         Score by which a rarer fault kind must beat a more common one whose
         lines (with shaft sidebands) explain all of its own.
+    ambiguity_margin : float
+        When two kinds pass ``detect_score``, neither explaining the other's
+        lines, and they score within this margin, the answer is ``none``
+        with confidence below 0.5 (an ambiguous window is not a call).
+    sideband_weight : float
+        Weight of a significant sideband's ln(ratio) in a family score.
     """
 
     harmonics: int = 3
-    slip: float = 0.03
+    slip: float = 0.02
     slip_over: float = 0.005
     tolerance_bins: int = 1
     line_ratio: float = 3.0
     max_ratio: float = 100.0
     background_hz: float = 10.0
     min_lines: int = 2
-    detect_score: float = 3.5
+    detect_score: float = 3.2
     confidence_scale: float = 0.5
     raw_spectrum: bool = False
     raw_max_hz: float = 500.0
     raw_weight: float = 0.4
+    sideband_weight: float = 0.5
     mask_shaft: bool = True
     prior_margin: float = 1.0
+    ambiguity_margin: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ('harmonics', 'min_lines'):
@@ -431,8 +439,9 @@ class DiagnosisConfig:
                 msg = f'{name} must be in [0, 0.5) (got {v!r})'
                 raise ValueError(msg)
         for name in ('background_hz', 'detect_score', 'confidence_scale', 'raw_max_hz',
-                     'prior_margin', 'raw_weight'):
+                     'prior_margin', 'raw_weight', 'ambiguity_margin'):
             _positive(name, getattr(self, name))
+        _positive('sideband_weight', self.sideband_weight, allow_zero=True)
         if not isinstance(self.line_ratio, (int, float)) or not self.line_ratio > 1:
             msg = f'line_ratio must be > 1 (got {self.line_ratio!r})'
             raise ValueError(msg)
@@ -541,7 +550,7 @@ def _match_spectrum(spec: npt.NDArray[np.float64], df: float, bearing: BearingGe
             spec, bg, df, kind=kind, label=label, nominal_hz=f0, harmonics=cfg.harmonics,
             slip=cfg.slip, slip_over=cfg.slip_over, tolerance_bins=cfg.tolerance_bins,
             line_ratio=cfg.line_ratio, max_ratio=cfg.max_ratio, sideband_hz=sb,
-            sideband_label=sb_label, mask=mask)
+            sideband_label=sb_label, sideband_weight=cfg.sideband_weight, mask=mask)
     return out
 
 
@@ -555,11 +564,16 @@ def _confidence(score: float, cfg: DiagnosisConfig) -> float:
 
 def _explains(a: FamilyMatch, b: FamilyMatch, shaft_hz: float, df: float,
               cfg: DiagnosisConfig) -> bool:
-    """True when every significant line of ``b`` sits on a line of ``a`` or its shaft sidebands."""
-    lines = [ln.found_hz for ln in b.lines if ln.ratio >= cfg.line_ratio]
+    """True when every significant harmonic of ``b`` sits on a line of ``a`` or a sideband.
+
+    The lines of ``a`` are h f_a + k f_r for h = 1 .. harmonics + 1 and
+    |k| <= harmonics (a modulated family carries sidebands of several
+    orders), each within one bin plus the comb tolerance.
+    """
+    lines = [ln.found_hz for ln in b.lines[:cfg.harmonics] if ln.ratio >= cfg.line_ratio]
     if not lines:
         return False
-    h = np.arange(1, cfg.harmonics + 1)[:, None]
+    h = np.arange(1, cfg.harmonics + 2)[:, None]
     k = np.arange(-cfg.harmonics, cfg.harmonics + 1)[None, :]
     grid = (h * a.fundamental_hz + k * shaft_hz).ravel()
     tol = (cfg.tolerance_bins + 1) * df
@@ -567,22 +581,32 @@ def _explains(a: FamilyMatch, b: FamilyMatch, shaft_hz: float, df: float,
 
 
 def _decide(matches: dict[str, tuple[str, FamilyMatch, float]], scores: dict[str, float],
-            shaft_hz: float, cfg: DiagnosisConfig) -> str:
-    """Kind with the best score, unless a more common kind explains its lines.
+            shaft_hz: float, cfg: DiagnosisConfig) -> tuple[str, float]:
+    """Kind with the best score, and how far it leads its nearest real rival.
 
     FAULT_KINDS is ordered by how often the faults occur (outer race, inner
-    race, ball, cage). When the winning family's lines all coincide with a
-    more common family's lines or their shaft-rate sidebands (for a 6205,
+    race, ball, cage). When the winning family's harmonics all coincide with
+    a more common family's lines or their shaft-rate sidebands (for a 6205,
     2xBSF = 4.71 fr lies within 3 % of BPFO + fr = 4.58 fr), and that family
     scores within ``prior_margin``, the more common explanation is taken.
+    A rival is another kind above ``detect_score`` whose harmonics the
+    winner does not explain; the lead is ``inf`` when there is none.
     """
     kind = max(FAULT_KINDS, key=lambda k: scores[k])
     for other in FAULT_KINDS[:FAULT_KINDS.index(kind)]:
         if scores[other] >= cfg.detect_score and scores[kind] - scores[other] < cfg.prior_margin:
             _, m_kind, df = matches[kind]
             if _explains(matches[other][1], m_kind, shaft_hz, df, cfg):
-                return other
-    return kind
+                kind = other
+                break
+    lead = math.inf
+    _, m_kind, df = matches[kind]
+    for other in FAULT_KINDS:
+        if other == kind or scores[other] < cfg.detect_score:
+            continue
+        if not _explains(m_kind, matches[other][1], shaft_hz, df, cfg):
+            lead = min(lead, scores[kind] - scores[other])
+    return kind, lead
 
 
 def diagnose(analysis: WindowAnalysis, *, bearing: BearingGeometry, shaft_hz: float,
@@ -655,9 +679,11 @@ def diagnose(analysis: WindowAnalysis, *, bearing: BearingGeometry, shaft_hz: fl
                     matches[k] = ('spectrum', m, ch.spectrum_df_hz)
         scores = {k: _effective(m, config) for k, (_, m, _) in matches.items()}
         entry['scores'] = {k: round(v, 3) for k, v in scores.items()}
-        kind = _decide(matches, scores, shaft_hz, config)
+        kind, lead = _decide(matches, scores, shaft_hz, config)
         conf = _confidence(scores[kind], config)
-        if scores[kind] >= config.detect_score:
+        if lead < config.ambiguity_margin:
+            conf = 0.5 * max(lead, 0.0) / config.ambiguity_margin
+        elif scores[kind] >= config.detect_score:
             entry['fault'] = kind
             entry['frequency_hz'] = matches[kind][1].fundamental_hz
         entry['confidence'] = conf
@@ -676,8 +702,8 @@ def diagnose(analysis: WindowAnalysis, *, bearing: BearingGeometry, shaft_hz: fl
         band = tuple(valid[0].band_hz) if valid else (0.0, 0.0)
         return Diagnosis('none', None, 0.0, shaft_hz, band, severity, sensor_status, (),
                          channels)
-    kind = _decide({k: (v[2], v[3], v[4]) for k, v in best.items()},
-                   {k: v[0] for k, v in best.items()}, shaft_hz, config)
+    kind, lead = _decide({k: (v[2], v[3], v[4]) for k, v in best.items()},
+                         {k: v[0] for k, v in best.items()}, shaft_hz, config)
     score, ch_name, src, match, _ = best[kind]
     band_ch = analysis.channel(ch_name)
     evidence = tuple({
@@ -686,7 +712,10 @@ def diagnose(analysis: WindowAnalysis, *, bearing: BearingGeometry, shaft_hz: fl
         'background': ln.background, 'prominence_db': ln.prominence_db}
         for ln in match.lines)
     conf = _confidence(score, config)
-    if score < config.detect_score:
+    if lead < config.ambiguity_margin:
+        # Two unrelated families both pass: naming one would be a guess.
+        conf = 0.5 * max(lead, 0.0) / config.ambiguity_margin
+    if score < config.detect_score or lead < config.ambiguity_margin:
         return Diagnosis('none', None, conf, shaft_hz, tuple(band_ch.band_hz), severity,
                          sensor_status, evidence, channels)
     return Diagnosis(kind, match.fundamental_hz, conf, shaft_hz, tuple(band_ch.band_hz),

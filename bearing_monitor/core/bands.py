@@ -279,7 +279,7 @@ class FamilyMatch:
         the origin on their harmonic numbers), Hz.
     score : float
         Sum of ln(ratio) over the harmonics (ratios clipped to [1, cap]),
-        plus half of it over the significant sidebands.
+        plus ``sideband_weight`` times that over the significant sidebands.
     n_lines : int
         Number of significant harmonics.
     lines : tuple of LineEvidence
@@ -299,6 +299,7 @@ def match_family(spectrum: npt.NDArray[np.float64], background: npt.NDArray[np.f
                  df_hz: float, *, kind: str, label: str, nominal_hz: float, harmonics: int,
                  slip: float, slip_over: float, tolerance_bins: int, line_ratio: float,
                  max_ratio: float = 100.0, sideband_hz: float = 0.0, sideband_label: str = '',
+                 sideband_weight: float = 0.5,
                  mask: npt.NDArray[np.bool_] | None = None) -> FamilyMatch:
     """Slide a harmonic comb over the slip range of one fault frequency.
 
@@ -327,6 +328,8 @@ def match_family(spectrum: npt.NDArray[np.float64], background: npt.NDArray[np.f
         the score (0: none).
     sideband_label : str
         Name of that rate.
+    sideband_weight : float
+        Weight of ln(ratio) of a significant sideband in the score.
     mask : ndarray of bool, optional
         Bins that may not count as fault lines (shaft harmonics).
 
@@ -383,5 +386,5 @@ def match_family(spectrum: npt.NDArray[np.float64], background: npt.NDArray[np.f
                     fk, ak = interpolate_peak(spectrum, kk, df_hz)
                     lines.append(LineEvidence(f'{label} x{h} {s:+d} {sideband_label}', c, fk, ak,
                                               float(background[kk]), r))
-                    score += 0.5 * float(log_r[kk])
+                    score += sideband_weight * float(log_r[kk])
     return FamilyMatch(kind, label, nominal_hz, f0, score, len(sig_h), tuple(lines))
