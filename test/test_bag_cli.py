@@ -308,7 +308,10 @@ def test_record_play_diagnosis_round_trip(ros_domain: int, tmp_path: pathlib.Pat
     truth = stream.truth['bearings']['front']
     assert truth['defect'] == 'inner_race'
 
-    # Offline: the node chain's twin on the recorded blocks.
+    # Offline, without any node: `analyze BAG` and the node chain's twin.
+    verdict = _analyze(out)
+    assert verdict['fault'] == 'inner_race'
+    assert abs(verdict['frequency_hz'] - truth['fault_hz']) < 1.0
     offline = run_stream(stream.blocks, stream.rig).final['front']
     assert offline.fault == 'inner_race'
     assert abs(offline.frequency_hz - truth['fault_hz']) < 1.0

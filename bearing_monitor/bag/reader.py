@@ -421,12 +421,17 @@ def _chunk_records(chunk: Any) -> list:
 
     if chunk.compression == '':
         data = bytes(chunk.data)
-        if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
-            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=zlib.crc32(data),
-                                     record=chunk)
+    elif chunk.compression == 'zstd':
+        import zstandard
+
+        data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
     else:
-        stream, _ = get_chunk_data_stream(chunk, validate_crc=True)
+        stream, _ = get_chunk_data_stream(chunk, validate_crc=False)
         data = stream.read(chunk.uncompressed_size) if chunk.uncompressed_size else b''
+    if chunk.uncompressed_crc != 0:
+        crc = zlib.crc32(data)
+        if crc != chunk.uncompressed_crc:
+            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=crc, record=chunk)
     out: list = []
     pos, end = 0, len(data)
     view = memoryview(data)

@@ -223,7 +223,8 @@ class BagWriter:
     >>> out = pathlib.Path(tempfile.mkdtemp()) / 'demo'
     >>> with BagWriter(out) as bag:
     ...     bag.add_topic('/chatter', 'std_msgs/msg/String')
-    ...     bag.write('/chatter', 1_000_000_000, b'\\x00\\x01\\x00\\x00\\x03\\x00\\x00\\x00hi\\x00')
+    ...     cdr = b'\\x00\\x01\\x00\\x00' + b'\\x03\\x00\\x00\\x00hi\\x00'
+    ...     bag.write('/chatter', 1_000_000_000, cdr)
     >>> sorted(p.name for p in out.iterdir())
     ['demo_0.mcap', 'metadata.yaml']
     """

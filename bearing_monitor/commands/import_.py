@@ -32,7 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``bearing-monitor import``."""
     parser.add_argument('path', metavar='PATH', help='recording (.mat .csv .txt .wav .npy .npz)')
     parser.add_argument('out', metavar='OUT', help='bag folder to create (must not exist)')
-    parser.add_argument('--fs', type=float, metavar='HZ', help='sample rate, when the file lacks it')
+    parser.add_argument('--fs', type=float, metavar='HZ',
+                        help='sample rate, when the file lacks it')
     parser.add_argument('--rpm', type=float, metavar='RPM',
                         help='shaft speed, when the file lacks it')
     parser.add_argument('--bearing', metavar='PRESET', help='bearing preset (6205, 6206 ...)')
