@@ -191,3 +191,47 @@ def test_configs_reject_bad_values(cls, kwargs, text):
 def test_configs_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         DiagnosisConfig().slip = 0.1
+
+
+def lines_channel(lines, name='s1'):
+    """A channel whose envelope spectrum (1 Hz bins) holds given lines on a flat floor."""
+    rng = np.random.default_rng(4)
+    env = np.abs(rng.normal(1.0, 0.1, 1001))
+    for f, ratio in lines:
+        env[int(round(f))] = ratio
+    return ChannelAnalysis(name=name, fs_hz=FS, n_samples=10000, sensor_status='ok',
+                           sensor_detail='', spectrum_df_hz=1.0, spectrum=np.ones(5001),
+                           envelope_df_hz=1.0, envelope_spectrum=env, band_hz=(2500., 3500.),
+                           kurtosis=3.0, velocity_rms_mm_s=1.0, iso_zone='A')
+
+
+def test_two_unrelated_families_of_equal_strength_are_not_a_call():
+    bpfo, bpfi = F.bpfo_hz * 0.99, F.bpfi_hz * 0.99
+    both = [(h * bpfo, 8.0) for h in (1, 2, 3)] + [(h * bpfi, 8.0) for h in (1, 2, 3)]
+    d = diagnose(WindowAnalysis((lines_channel(both),)), bearing=G, shaft_hz=SHAFT)
+    scores = d.channels['s1']['scores']
+    assert scores['outer_race'] == pytest.approx(scores['inner_race'], abs=0.3)
+    assert scores['outer_race'] > 5.0
+    assert d.fault == 'none' and d.confidence < 0.5
+    assert d.channels['s1']['fault'] == 'none'
+    loose = diagnose(WindowAnalysis((lines_channel(both),)), bearing=G, shaft_hz=SHAFT,
+                     config=DiagnosisConfig(ambiguity_margin=1e-9))
+    assert loose.fault in ('outer_race', 'inner_race')
+    one = [(h * bpfo, 8.0) for h in (1, 2, 3)] + [(h * bpfi, 4.0) for h in (1, 2, 3)]
+    clear = diagnose(WindowAnalysis((lines_channel(one),)), bearing=G, shaft_hz=SHAFT)
+    assert clear.fault == 'outer_race' and clear.confidence > 0.9
+
+
+def test_rarer_kind_explained_by_a_common_one_yields_to_it():
+    # A 2xBSF comb standing on BPFO + fr sidebands (h (BPFO + fr)), slightly
+    # stronger than the BPFO family itself: the 6205 coincidence of the CWRU
+    # outer-race records, reproduced on the 6206 (BPFO + fr is 2.1 % below 2xBSF).
+    bpfo = F.bpfo_hz
+    lines = [(h * bpfo, 6.0) for h in (1, 2, 3)] + [(h * (bpfo + SHAFT), 8.0) for h in (1, 2, 3)]
+    wa = WindowAnalysis((lines_channel(lines),))
+    d = diagnose(wa, bearing=G, shaft_hz=SHAFT)
+    scores = d.channels['s1']['scores']
+    assert 0 < scores['ball'] - scores['outer_race'] < 1.0
+    assert d.fault == 'outer_race' and d.confidence > 0.9
+    greedy = diagnose(wa, bearing=G, shaft_hz=SHAFT, config=DiagnosisConfig(prior_margin=1e-9))
+    assert greedy.fault == 'ball'

@@ -97,3 +97,28 @@ def test_ims_single_column_and_fan_end_channel(capsys, shared_data):
     assert list(r['channels']) == ['2'] and r['fault'] == 'none'
     fe = analyze(capsys, str(shared_data / 'cwru' / '132.mat'), '--channel', 'FE')
     assert list(fe['channels']) == ['FE'] and fe['channels']['FE']['preset'] == '6203'
+
+
+@pytest.mark.timeout(120)
+def test_streaming_windows_never_name_a_wrong_kind(shared_data):
+    """1 s windows (the envelope node's view): a wrong kind on no window of any record."""
+    import numpy as np
+
+    from bearing_monitor.core.analysis import analyze_window, diagnose
+    from bearing_monitor.core.bearing import bearing_preset
+    from bearing_monitor.recording import load_recording
+
+    g = bearing_preset('6205')
+    right = {}
+    for rec_id, truth in TRUTH.items():
+        rec = load_recording(shared_data / 'cwru' / f'{rec_id}.mat', rpm=1750 if rec_id in
+                             ('3003', '3007') else None)
+        n = int(rec.fs_hz)
+        calls = []
+        for w in range(rec.data.shape[1] // n):
+            wa = analyze_window(rec.data[:, w * n:(w + 1) * n], fs_hz=rec.fs_hz,
+                                channel_names=rec.channel_names, units=rec.units)
+            calls.append(diagnose(wa, bearing=g, shaft_hz=rec.shaft_hz).fault)
+        assert set(calls) <= {truth, 'none'}, (rec_id, calls)
+        right[rec_id] = np.mean([c == truth for c in calls])
+    assert all(right[r] >= 0.8 for r in CLEAR), right
