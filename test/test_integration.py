@@ -95,8 +95,10 @@ class Probe:
     def _on_block(self, m: Float32MultiArray) -> None:
         b = msgs.msg_to_accel(m)
         if self.first_stamp is None:
-            # sample 0 of the stream: the first block's last sample minus N-1 samples
-            self.first_stamp = b.stamp_ns - int(round((b.n_samples - 1) * 1e9 / b.fs_hz))
+            # time of sample 0 of the stream: block seq holds samples seq*N .. (seq+1)*N-1
+            # and is stamped with its last one (this probe may have missed the first blocks)
+            last_index = (b.seq + 1) * b.n_samples - 1
+            self.first_stamp = b.stamp_ns - int(round(last_index * 1e9 / b.fs_hz))
         self.last_stamp = b.stamp_ns
         self.fs_hz = b.fs_hz
 
@@ -106,6 +108,13 @@ class Probe:
     def _on_fault(self, m: Float32MultiArray) -> None:
         f = msgs.msg_to_fault_frequency(m)
         self.faults.append((f.stamp_ns, f.as_dict()))
+
+    def first_fault_s(self, bearing: str) -> float | None:
+        """Signal time (s) of the end of the first window declared WARN/ERROR."""
+        for stamp, rows in self.faults:
+            if rows[bearing]['level'] in (1.0, 2.0) and self.first_stamp is not None:
+                return (stamp - self.first_stamp) / 1e9
+        return None
 
     def sim_time_s(self) -> float:
         if self.first_stamp is None or self.last_stamp is None:
@@ -147,10 +156,22 @@ def rig(ros_domain: int, tmp_path: pathlib.Path):
         procs.log(m) for m in bad)
 
 
-def _start_chain(procs: Procs, *sim_params: str, diagnosis: tuple[str, ...] = ()) -> None:
+def _start_chain(probe: Probe, procs: Procs, *sim_params: str,
+                 diagnosis: tuple[str, ...] = ()) -> None:
+    """Start the analysis nodes, wait until they subscribe, then start the simulator.
+
+    "Start" in the acceptance criteria is the simulator's first sample, with the
+    downstream nodes already listening (the simulator waits for them to match).
+    """
     procs.start('diagnosis_node', *diagnosis)
     procs.start('envelope_node')
-    procs.start('simulator_node', f'speedup:={SPEEDUP}', *sim_params)
+    n = probe.node
+    assert probe.spin_until(lambda: n.count_subscribers(msgs.ACCEL_TOPIC) >= 2
+                            and n.count_subscribers(msgs.WINDOW_STATUS_TOPIC) >= 1, 60.0), \
+        'envelope/diagnosis nodes did not come up\n' + procs.log('envelope_node')[-2000:] + \
+        procs.log('diagnosis_node')[-2000:]
+    # envelope node + this probe: no block is streamed before both are matched
+    procs.start('simulator_node', f'speedup:={SPEEDUP}', 'wait_for_subscribers:=2', *sim_params)
 
 
 @pytest.mark.timeout(120)
@@ -159,13 +180,19 @@ def test_outer_race_detected_within_10_s(rig, model: str) -> None:
     probe, procs = rig
     # paper mode: the defect shows as BPFO lines in the raw spectrum (paper Fig. 9)
     raw = ('raw_spectrum:=true',) if model == 'paper' else ()
-    _start_chain(procs, f'model:={model}', 'front_defect:=outer_race', diagnosis=raw)
+    launched = time.monotonic()
+    _start_chain(probe, procs, f'model:={model}', 'front_defect:=outer_race', diagnosis=raw)
     found = probe.spin_until(lambda: probe.first('front', {'WARN', 'ERROR'}) is not None
                              and probe.truth is not None and probe.faults, 60.0)
     assert found, f'no front WARN/ERROR; statuses {probe.statuses[-4:]}\n' + \
         procs.log('envelope_node')[-2000:] + procs.log('diagnosis_node')[-2000:]
     t_sim, _, level, message, values = probe.first('front', {'WARN', 'ERROR'})
-    assert t_sim <= 10.0, f'front bearing flagged only after {t_sim:.1f} s of signal'
+    t_window = probe.first_fault_s('front')
+    print(f'{model}: fault declared on the window ending at {t_window:.1f} s of signal, '
+          f'/diagnostics front {level} by {t_sim:.1f} s of signal, '
+          f'{time.monotonic() - launched:.1f} s after launch: {message}')
+    assert t_window <= 10.0, f'fault declared only at {t_window:.1f} s of signal'
+    assert t_sim <= 10.0, f'/diagnostics flagged the front bearing only at {t_sim:.1f} s'
     assert message.startswith('outer race fault, ')
     truth_hz = probe.truth['bearings']['front']['fault_hz']
     assert truth_hz == pytest.approx(probe.truth['bearings']['front']['bpfo_hz'])
@@ -182,7 +209,7 @@ def test_outer_race_detected_within_10_s(rig, model: str) -> None:
 @pytest.mark.timeout(120)
 def test_healthy_stays_ok_then_stale_when_simulator_stops(rig) -> None:
     probe, procs = rig
-    _start_chain(procs, 'model:=contact', 'front_defect:=none', 'rear_defect:=none')
+    _start_chain(probe, procs, 'model:=contact', 'front_defect:=none', 'rear_defect:=none')
     assert probe.spin_until(lambda: probe.sim_time_s() >= 8.0, 60.0), 'stream did not run'
     probe.spin_until(lambda: False, 1.5)  # one more /diagnostics after 8 s of signal
     ok = [s for s in probe.statuses if s[2] == 'OK']

@@ -76,6 +76,9 @@ class SimulatorNode(Node):
         self._max_blocks = int(declare(self, 'max_blocks', 0,
                                        'Stop streaming after this many blocks (0: never)',
                                        value_range=(0, 2**31 - 1)))
+        self._wait_for = int(declare(self, 'wait_for_subscribers', 0,
+                                     'Start streaming only once /bearing/accel has this many '
+                                     'subscribers (0: at once)', value_range=(0, 100)))
         depth = int(declare(self, 'qos_depth', 0,
                             'History depth of /bearing/accel (0: one second of blocks)',
                             read_only=True, value_range=(0, 100_000)))
@@ -127,6 +130,8 @@ class SimulatorNode(Node):
                 self._publish_clock = bool(p.value)
             elif p.name == 'max_blocks':
                 self._max_blocks = int(p.value)
+            elif p.name == 'wait_for_subscribers':
+                self._wait_for = int(p.value)
         if config is not (self._pending or self._config):
             self._pending = config
         if speedup is not None:
@@ -147,6 +152,11 @@ class SimulatorNode(Node):
 
     def _tick(self) -> None:
         if self._error or (self._max_blocks and self._seq >= self._max_blocks):
+            return
+        if self._seq == 0 and self._pub.get_subscription_count() < self._wait_for:
+            # not streaming yet: sample 0 will be stamped when the stream starts
+            self._origin_ns = self.get_clock().now().nanoseconds
+            self._restart_pacing()
             return
         if self._pending is not None:
             self._apply(self._pending)
