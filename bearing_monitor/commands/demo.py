@@ -74,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
         sim = SimulatorNode(parameter_overrides=[
             Parameter('model', value=args.model), Parameter('front_defect', value=args.fault),
             Parameter('seed', value=int(args.seed)),
-            Parameter('speedup', value=float(args.speedup))])
+            Parameter('speedup', value=float(args.speedup)),
+            Parameter('wait_for_subscribers', value=1)])  # the envelope node
         # paper mode: the defect shows as BPFO lines in the raw spectrum (paper Fig. 9)
         diag_params = [Parameter('raw_spectrum', value=args.model == 'paper')]
         nodes += [sim, EnvelopeNode(), DiagnosisNode(parameter_overrides=diag_params)]
