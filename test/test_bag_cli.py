@@ -285,8 +285,8 @@ def test_record_play_diagnosis_round_trip(ros_domain: int, tmp_path: pathlib.Pat
     out = tmp_path / 'live'
     sim = _Child('-m', 'bearing_monitor.nodes.simulator_node', '--ros-args',
                  '-p', 'front_defect:=inner_race', '-p', 'speedup:=2.0')
-    rec = _Child('-m', 'bearing_monitor.cli', 'record', str(out), '--topics',
-                 '/bearing/accel', '/bearing/rig', '/bearing/truth')
+    rec = _Child('-m', 'bearing_monitor.cli', 'record', str(out), '--split-duration', '2',
+                 '--topics', '/bearing/accel', '/bearing/rig', '/bearing/truth')
     try:
         rec.wait_for('subscribed to /bearing/accel', timeout=60)
         rec.wait_for('subscribed to /bearing/rig', timeout=30)
@@ -302,6 +302,9 @@ def test_record_play_diagnosis_round_trip(ros_domain: int, tmp_path: pathlib.Pat
     bag.scan()
     assert bag.problems == []
     assert bag.metadata['version'] == 9
+    # Split every 2 s of recording; the files read back as one stream.
+    assert len(bag.files) >= 2
+    assert [f.name for f in bag.files] == [f'live_{i}.mcap' for i in range(len(bag.files))]
     stream = read_stream(out)
     seqs = [b.seq for b in stream.blocks]
     assert len(seqs) >= 40 and seqs == list(range(seqs[0], seqs[0] + len(seqs)))
@@ -389,3 +392,88 @@ def test_imported_cwru_record_replays_to_the_mat_diagnosis(ros_domain: int,
     assert faults['drive_end']['fault'] == from_mat['fault'], faults
     assert float(faults['drive_end']['found_hz']) == pytest.approx(from_mat['frequency_hz'],
                                                                    abs=0.5)
+
+
+# ------------------------------------------------------------------ play -> record, SIGTERM
+
+@pytest.mark.timeout(90)
+def test_play_into_record_keeps_bytes_and_sigterm_closes(ros_domain: int,
+                                                         tmp_path: pathlib.Path) -> None:
+    source = SAMPLES / 'inner_race'
+    out = tmp_path / 'copy'
+    rec = _Child('-m', 'bearing_monitor.cli', 'record', str(out), '--topics',
+                 '/bearing/accel', '/bearing/rig', '/bearing/truth')
+    try:
+        # The recorder subscribes to the three topics once the player offers them.
+        result = _cli('play', str(source), '--rate', '4', '--wait-for-subscribers', '3',
+                      '--delay', '0.5', timeout=60)
+        assert result.returncode == 0, result.stderr
+        assert 'published 48 messages' in result.stderr
+        time.sleep(0.5)
+    finally:
+        if rec.proc.poll() is None:
+            rec.proc.send_signal(signal.SIGTERM)
+        _, err = rec.stop()
+    assert rec.proc.returncode == 0, err
+    copy = open_bag(out)
+    copy.scan()
+    assert copy.problems == []  # closed properly: footer, summary, metadata.yaml
+    assert {n: t.message_count for n, t in copy.topics.items()} == {
+        '/bearing/accel': 40, '/bearing/rig': 4, '/bearing/truth': 4}
+    original = {}
+    for m in open_bag(source).messages():
+        original.setdefault(m.topic, []).append(m.data)
+    recorded = {}
+    for m in copy.messages():
+        recorded.setdefault(m.topic, []).append(m.data)
+    # Raw publish -> raw subscription: the very bytes, in order; the middleware
+    # only pads a payload with zeros to a multiple of 4 bytes (RTPS alignment).
+    assert set(recorded) == set(original)
+    for topic, sent in original.items():
+        got = recorded[topic]
+        assert len(got) == len(sent)
+        for a, b in zip(sent, got):
+            assert b[:len(a)] == a and set(b[len(a):]) <= {0} and len(b) - len(a) < 4
+    # The offered QoS was recorded: the rig stays latched for the next replay.
+    assert copy.topics['/bearing/rig'].qos_profiles[0]['durability'] == 'transient_local'
+    assert copy.topics['/bearing/accel'].qos_profiles[0]['durability'] == 'volatile'
+
+
+@pytest.mark.timeout(60)
+def test_play_loop_and_clock(ros_domain: int) -> None:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float32MultiArray
+
+    stream = read_stream(SAMPLES / 'healthy')
+    first, last = stream.log_times_ns[0] - 99_900_000, stream.log_times_ns[-1]
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    clocks: list[int] = []
+    seqs: list[int] = []
+    try:
+        node = rclpy.create_node('loop_probe', context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        node.create_subscription(Clock, '/clock', lambda m: clocks.append(
+            m.clock.sec * 1_000_000_000 + m.clock.nanosec), 100)
+        node.create_subscription(Float32MultiArray, '/bearing/accel', lambda m: seqs.append(
+            int(m.layout.dim[1].label.split('seq=')[1].split(';')[0])), 100)
+        player = _Child('-m', 'bearing_monitor.cli', 'play', str(SAMPLES / 'healthy'),
+                        '--rate', '4', '--loop', '--clock', '--wait-for-subscribers', '1',
+                        '--delay', '0.5')
+        deadline = time.monotonic() + 40
+        while seqs.count(0) < 3 and time.monotonic() < deadline:  # three passes begun
+            executor.spin_once(timeout_sec=0.1)
+        _, err = player.stop()
+        executor.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+    assert player.proc.returncode == 0, err
+    assert seqs.count(0) >= 3
+    assert seqs[:40] == list(range(40)) and seqs[40:80] == list(range(40))
+    # /clock carries bag time (40 Hz and at each message), within the bag's span.
+    assert len(clocks) > 40
+    assert all(first <= c <= last for c in clocks)
