@@ -343,3 +343,28 @@ def test_envelope_follows_the_stream_format(ros) -> None:
     finally:
         env.destroy_node()
         src.destroy_node()
+
+
+def test_use_sim_time_follows_the_simulator_clock(ros) -> None:
+    """With use_sim_time the downstream nodes run on /clock (10x faster than the wall)."""
+    from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+    from bearing_monitor.nodes.simulator_node import SimulatorNode
+
+    sim = SimulatorNode(parameter_overrides=[Parameter('speedup', value=10.0),
+                                             Parameter('model', value='paper')])
+    diag = DiagnosisNode(parameter_overrides=[Parameter('use_sim_time', value=True)])
+    for n in (sim, diag):
+        ros.add_node(n)
+    try:
+        assert spin_until(ros, lambda: sim.blocks_published >= 30, 10.0)
+        spin_until(ros, lambda: False, 0.05)
+        sim_now = sim._origin_ns + int(sim.blocks_published * 1000 * 1e9 / 10000.0)
+        diag_now = diag.get_clock().now().nanoseconds
+        wall_now = time.time_ns()
+        # the node clock is the simulator's /clock (the last block's end), not the wall clock,
+        # which 30 simulated blocks at 10x have left about 2.7 s behind
+        assert abs(diag_now - sim_now) <= 100_000_000
+        assert sim_now - wall_now > 1_000_000_000
+    finally:
+        sim.destroy_node()
+        diag.destroy_node()
