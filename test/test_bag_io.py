@@ -113,6 +113,16 @@ def test_split_by_duration(tmp_path: pathlib.Path) -> None:
     times = [m.log_time_ns for m in b.messages()]
     assert times == [IMPORT_EPOCH_NS + i * 100_000_000 for i in range(50)]
     assert b.problems == []
+    # Damage in the middle file: repair keeps the three files and what is intact.
+    middle = path / 'split_1.mcap'
+    middle.write_bytes(middle.read_bytes()[:len(middle.read_bytes()) // 2])
+    report = repair_bag(path, backup=False)
+    assert report.repaired and report.backup is None
+    meta = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['relative_file_paths'] == ['split_0.mcap', 'split_1.mcap', 'split_2.mcap']
+    counts = [f['message_count'] for f in meta['files']]
+    assert counts[0] == 20 and counts[2] == 10 and 0 < counts[1] < 20
+    assert not (tmp_path / 'split.orig').exists()
 
 
 # ------------------------------------------------------------------ conformance

@@ -102,13 +102,19 @@ class Bag:
         Damage met on the way is appended to :attr:`problems`; iteration stops
         at the end of each file's readable part.
         """
+        for _, msg in self.file_messages(topics):
+            yield msg
+
+    def file_messages(self, topics: Iterable[str] | None = None,
+                      ) -> Iterator[tuple[pathlib.Path, BagMessage]]:
+        """Like :meth:`messages`, each message with the ``.mcap`` file holding it."""
         wanted = None if topics is None else set(topics)
         seen = set(self.problems)
         for path in self.files:
             problems: list[str] = []
             for channel, log_time, data in _scan_file(path, problems, self._channels):
                 if wanted is None or channel.topic in wanted:
-                    yield BagMessage(channel.topic, channel.msgtype, log_time, data)
+                    yield path, BagMessage(channel.topic, channel.msgtype, log_time, data)
             for p in problems:
                 if p not in seen:
                     seen.add(p)
@@ -161,9 +167,13 @@ class Bag:
             except (KeyError, TypeError, ValueError, AttributeError):
                 continue
         for ch in self._channels.values():
-            count = meta_counts.get(ch.topic, 0)
-            out[ch.topic] = TopicInfo(ch.topic, ch.msgtype, count, ch.qos_profiles,
-                                      ch.type_hash, ch.msgdef)
+            # The .mcap channel wins; metadata fills what a foreign writer left out.
+            meta = out.get(ch.topic)
+            out[ch.topic] = TopicInfo(
+                ch.topic, ch.msgtype or (meta.msgtype if meta else ''),
+                meta_counts.get(ch.topic, 0), ch.qos_profiles or (meta.qos_profiles if meta
+                                                                  else ()),
+                ch.type_hash or (meta.type_hash if meta else ''), ch.msgdef)
         if self._counts is not None:
             out = {k: TopicInfo(v.name, v.msgtype, self._counts.get(k, 0), v.qos_profiles,
                                 v.type_hash, v.msgdef) for k, v in out.items()}

@@ -17,7 +17,7 @@ import shutil
 from dataclasses import dataclass
 
 from bearing_monitor.bag.reader import open_bag
-from bearing_monitor.bag.writer import BagWriter
+from bearing_monitor.bag.writer import BagWriter, type_definition
 from bearing_monitor.errors import InputError
 
 
@@ -61,11 +61,11 @@ def repair_bag(path: str | os.PathLike, *, backup: bool = True) -> RepairReport:
     if not folder.is_dir():
         msg = f'{folder}: bag repair works on a bag folder (got a file)'
         raise InputError(msg)
-    counts = {name: t.message_count for name, t in bag.topics.items()}
+    topics = bag.topics
+    counts = {name: t.message_count for name, t in topics.items()}
     if not bag.problems:
         return RepairReport(folder, (), bag.message_count, counts, None, False)
-    channels = dict(bag._channels)
-    if not channels:
+    if not any(t.msgtype for t in topics.values()):
         msg = (f'{folder}: nothing recoverable ({bag.problems[0]}); no topic definition '
                'survived')
         raise InputError(msg)
@@ -79,19 +79,21 @@ def repair_bag(path: str | os.PathLike, *, backup: bool = True) -> RepairReport:
         shutil.rmtree(tmp)
     written = 0
     # The writer names files after its folder, so build under the final name
-    # inside the temporary parent, then swap folders.
+    # inside a temporary parent, then swap folders.
     tmp.mkdir()
     target = tmp / folder.name
     writer = BagWriter(target, compression='zstd')
     try:
-        for ch in channels.values():
-            writer.add_topic(ch.topic, ch.msgtype or 'unknown_msgs/msg/Unknown',
-                             qos_profiles=ch.qos_profiles, msgdef=ch.msgdef,
-                             type_hash=ch.type_hash)
+        for t in topics.values():
+            if not t.msgtype:
+                continue
+            writer.add_topic(t.name, t.msgtype, qos_profiles=t.qos_profiles,
+                             msgdef=t.msgdef or _known_definition(t.msgtype),
+                             type_hash=t.type_hash)
         current_file = None
-        for source, msg in _messages_with_file(bag):
+        for source, msg in bag.file_messages():
             if current_file is not None and source != current_file:
-                writer.split()
+                writer.split()  # keep the original file boundaries
             current_file = source
             writer.write(msg.topic, msg.log_time_ns, msg.data)
             written += 1
@@ -110,11 +112,9 @@ def repair_bag(path: str | os.PathLike, *, backup: bool = True) -> RepairReport:
                         orig if backup else None, True)
 
 
-def _messages_with_file(bag):
-    """(source file, message) pairs, so that file boundaries can be kept."""
-    from bearing_monitor.bag.reader import Bag
-
-    for f in bag.files:
-        single = Bag(bag.path, [f], None, [], bag._channels)
-        for msg in single.messages():
-            yield f, msg
+def _known_definition(msgtype: str) -> str:
+    """Definition text from the Jazzy type store, '' for a type it does not know."""
+    try:
+        return type_definition(msgtype)[0]
+    except InputError:
+        return ''

@@ -54,12 +54,12 @@ def _msg_class(msgtype: str):
 
 def qos_to_dict(profile) -> dict:
     """rclpy ``QoSProfile`` of a discovered publisher -> rosbag2 v9 offered-QoS dict."""
-    from bearing_monitor.bag.writer import qos_profile
+    from bearing_monitor.bag.writer import INFINITE_DURATION, qos_profile
 
     def dur(d) -> dict:
         ns = int(d.nanoseconds)
-        if ns >= 9223372036854775807 or ns == 0x7FFFFFFFFFFFFFFF or ns < 0:
-            return {'sec': 9223372036, 'nsec': 854775807}
+        if ns >= 2**63 - 1 or ns < 0:  # RMW_DURATION_INFINITE / unspecified
+            return dict(INFINITE_DURATION)
         return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
 
     def name(policy) -> str:
