@@ -57,3 +57,10 @@ def test_no_band_meets_the_constraints():
 def test_unknown_criterion_is_rejected():
     with pytest.raises(ValueError, match="criterion must be 'kurtosis' or 'negentropy'"):
         fast_kurtogram(np.ones(1024), fs_hz=FS, criterion='entropy')
+
+
+def test_whole_band_qualifies_when_the_minimum_bandwidth_is_half_the_rate():
+    kg = fast_kurtogram(np.random.default_rng(1).standard_normal(2000), fs_hz=1000.0,
+                        min_bandwidth_hz=500.0)[0]
+    assert kg.level == 0.0
+    assert kg.band_hz[0] < 1.0 and kg.band_hz[1] == 500.0

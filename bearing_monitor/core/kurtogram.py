@@ -217,7 +217,10 @@ def fast_kurtogram(x: npt.ArrayLike, *, fs_hz: float, max_level: int = 4,
         nb = (spec.shape[-1] - 1) // n_bands
         lo = (0.5 + np.arange(n_bands) * nb) * df
         hi = np.minimum(lo + nb * df, fs_hz / 2.0)
-        ok = (hi - lo >= min_bandwidth_hz) & (lo + 0.5 * df >= min_frequency_hz)
+        # compare the nominal width fs / 2 / n_bands (the bin-rounded one is
+        # up to a bin less), so level 0 always qualifies at min_bandwidth fs/2
+        ok = np.full(n_bands, fs_hz / 2.0 / n_bands >= min_bandwidth_hz) \
+            & (lo + 0.5 * df >= min_frequency_hz)
         if not ok.any():
             # Too narrow everywhere: not a candidate, so not worth computing.
             levels.append(level)
