@@ -292,6 +292,9 @@ def test_missing_metadata(bag: pathlib.Path, tmp_path: pathlib.Path) -> None:
     ('rosbag2_bagfile_information:\n  version: [9\n', 'not valid YAML at line 3'),
     ('just a string\n', 'no rosbag2_bagfile_information mapping'),
     ('rosbag2_bagfile_information:\n  version: 9\n', 'lacks storage_identifier'),
+    ('rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n'
+     '  relative_file_paths: 5\n  topics_with_message_count: []\n  message_count: 1\n',
+     'relative_file_paths is not a list of file names \\(got 5\\)'),
 ])
 def test_corrupt_metadata(bag: pathlib.Path, tmp_path: pathlib.Path, text: str,
                           what: str) -> None:
@@ -433,3 +436,35 @@ def test_garbage_bytes_and_sqlite_bags(bag: pathlib.Path, tmp_path: pathlib.Path
                                              'storage_identifier: sqlite3'))
     with pytest.raises(InputError, match="storage_identifier is 'sqlite3'; only MCAP"):
         read_stream(d)
+
+
+def test_random_damage_gives_input_error_or_intact_data(bag: pathlib.Path,
+                                                        tmp_path: pathlib.Path) -> None:
+    """Bit flips, cuts and garbage anywhere: an InputError naming the bag, never a crash."""
+    import random
+
+    rng = random.Random(5)
+    original = (bag / 'run_0.mcap').read_bytes()
+    outcomes = {'error': 0, 'read': 0}
+    for trial in range(60):
+        d = tmp_path / f'fuzz{trial}'
+        shutil.copytree(bag, d)
+        data = bytearray(original)
+        at = rng.randrange(len(data))
+        if trial % 3 == 0:
+            data[at] ^= 1 << rng.randrange(8)
+        elif trial % 3 == 1:
+            del data[at:]
+        else:
+            data[at:at + 16] = bytes(rng.randrange(256) for _ in range(16))
+        (d / 'run_0.mcap').write_bytes(bytes(data))
+        try:
+            stream = read_stream(d)
+        except InputError as exc:
+            assert str(d) in str(exc)
+            outcomes['error'] += 1
+        else:
+            # Undetected only where no message byte is: every block is intact.
+            assert len(stream.blocks) == 50
+            outcomes['read'] += 1
+    assert outcomes['error'] >= 50

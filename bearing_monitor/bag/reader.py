@@ -161,6 +161,7 @@ class Bag:
                 qos = tm.get('offered_qos_profiles') or []
                 if isinstance(qos, str):
                     qos = _parse_qos_text(qos)
+                qos = [q for q in qos if isinstance(q, dict)]
                 out[tm['name']] = TopicInfo(tm['name'], str(tm['type']), meta_counts[tm['name']],
                                             tuple(qos), str(tm.get('type_description_hash', '')),
                                             '')
@@ -280,11 +281,49 @@ def _load_metadata(meta_path: pathlib.Path, problems: list[str]) -> dict | None:
         problems.append(f'{meta_path}: corrupt, lacks {", ".join(missing)}; '
                         'reading the .mcap files directly')
         return None
+    bad = _metadata_type_error(info)
+    if bad:
+        problems.append(f'{meta_path}: corrupt, {bad}; reading the .mcap files directly')
+        return None
     version = info.get('version')
     if not isinstance(version, int) or not 1 <= version <= 9:
         problems.append(f'{meta_path}: unsupported rosbag2 metadata version {version!r} '
                         '(this reader knows 1..9)')
     return info
+
+
+def _metadata_type_error(info: dict) -> str:
+    """What is structurally wrong with ``rosbag2_bagfile_information`` ('' if nothing)."""
+    def is_int(v: Any) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+    if not isinstance(info['storage_identifier'], str):
+        return f'storage_identifier is not a string (got {info["storage_identifier"]!r})'
+    paths = info['relative_file_paths']
+    if not isinstance(paths, list) or not all(isinstance(p, str) for p in paths):
+        return f'relative_file_paths is not a list of file names (got {paths!r})'
+    if not is_int(info['message_count']):
+        return f'message_count is not a count (got {info["message_count"]!r})'
+    topics = info['topics_with_message_count']
+    if topics is None:
+        return ''
+    if not isinstance(topics, list):
+        return f'topics_with_message_count is not a list (got {topics!r})'
+    for i, entry in enumerate(topics):
+        tm = entry.get('topic_metadata') if isinstance(entry, dict) else None
+        if not isinstance(tm, dict):
+            return f'topics_with_message_count[{i}] has no topic_metadata mapping'
+        for key in ('name', 'type'):
+            if not isinstance(tm.get(key), str):
+                return (f'topics_with_message_count[{i}] {key} is not a string '
+                        f'(got {tm.get(key)!r})')
+        if not is_int(entry.get('message_count')):
+            return (f'topics_with_message_count[{i}] message_count is not a count '
+                    f'(got {entry.get("message_count")!r})')
+        qos = tm.get('offered_qos_profiles')
+        if qos is not None and not isinstance(qos, (str, list)):
+            return f'offered_qos_profiles of {tm["name"]} is neither a list nor a string'
+    return ''
 
 
 def _parse_qos_text(text: str) -> list[dict]:
