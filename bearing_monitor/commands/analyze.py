@@ -110,6 +110,7 @@ def _write_report(out: pathlib.Path, rec: Recording, analysis: WindowAnalysis,
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
 
     from bearing_monitor.core.bands import fault_bands
 
@@ -165,7 +166,9 @@ def _write_report(out: pathlib.Path, rec: Recording, analysis: WindowAnalysis,
         im = ax.imshow(img, aspect='auto', origin='upper', interpolation='nearest',
                        extent=(0, kg.fs_hz / 2, len(kg.levels) - 0.5, -0.5))
         ax.set_yticks(range(len(kg.levels)), [f'{lv:.1f}' for lv in kg.levels], fontsize=7)
-        ax.axvspan(*kg.band_hz, fill=False, ec='w', lw=1.5)
+        row = kg.levels.index(kg.level)
+        lo, hi = kg.band_hz
+        ax.add_patch(Rectangle((lo, row - 0.5), hi - lo, 1.0, fill=False, ec='r', lw=2))
         ax.set_title(f'{ch.name}: {kg.criterion}, band {kg.band_hz[0]:.0f}-'
                      f'{kg.band_hz[1]:.0f} Hz (level {kg.level:.1f})', fontsize=9)
         ax.set_ylabel('level')

@@ -165,7 +165,8 @@ class ChannelAnalysis:
     fs_hz : float
         Sample rate, Hz.
     n_samples : int
-        Window length, samples.
+        Samples analysed: the window cut to the largest FFT-friendly length
+        (at most 1 % shorter; 10000 stays 10000).
     sensor_status : str
         ``'ok'`` or the failed check (see :mod:`bearing_monitor.core.sensor`).
     sensor_detail : str
