@@ -219,8 +219,10 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
     else:
         preset = None
     if p.is_dir():
-        if not (p / 'metadata.yaml').is_file():
-            msg = f'{p}: a directory without metadata.yaml is not a bag'
+        # A killed recorder leaves .mcap files without metadata.yaml: the bag
+        # reader says so and points to `bag repair`.
+        if not (p / 'metadata.yaml').is_file() and not any(p.glob('*.mcap')):
+            msg = f'{p}: a directory without metadata.yaml is not a bag (nor .mcap files)'
             raise InputError(msg)
         from bearing_monitor.bag.reader import read_recording
         rec = read_recording(p)

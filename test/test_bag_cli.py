@@ -195,6 +195,25 @@ def test_cli_bad_input_is_one_line_exit_2(tmp_path: pathlib.Path) -> None:
     assert result.returncode == 2 and '--rate must be a positive number (got 0.0)' in result.stderr
     result = _cli('record', str(tmp_path / 'r'), '--duration', '-1')
     assert result.returncode == 2 and '--duration must be positive (got -1.0)' in result.stderr
+    result = _cli('record', str(SAMPLES / 'healthy'), '--duration', '1')
+    assert result.returncode == 2
+    assert 'exists already and is not an empty folder; not overwriting' in result.stderr
+    # A damaged bag is not played; the message points to the repair.
+    damaged = tmp_path / 'damaged'
+    damaged.mkdir()
+    data = (SAMPLES / 'healthy' / 'healthy_0.mcap').read_bytes()
+    (damaged / 'damaged_0.mcap').write_bytes(data[:len(data) // 2])
+    result = _cli('play', str(damaged))
+    assert result.returncode == 2
+    assert f'run `bearing-monitor bag repair {damaged}` first' in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    result = _cli('bag', 'info', str(damaged))
+    assert result.returncode == 1  # damaged, but everything readable is printed
+    assert 'ends without footer and summary' in result.stdout and '/bearing/accel' in result.stdout
+    result = _cli('import', str(tmp_path / 'none.mat'), str(tmp_path / 'x'))
+    assert result.returncode == 2 and 'none.mat' in result.stderr
+    result = _cli('analyze', str(damaged), '--json')
+    assert result.returncode == 2 and 'metadata.yaml: missing' in result.stderr
 
 
 # ------------------------------------------------------------------ record -> play over DDS
