@@ -148,3 +148,21 @@ def test_console_process_exit_codes(tmp_path, shared_data):
                          capture_output=True, text=True, timeout=50)
     assert bad.returncode == 2 and bad.stdout == ''
     assert bad.stderr.strip().count('\n') == 0 and '--rpm' in bad.stderr
+
+
+@pytest.mark.timeout(60)
+def test_bag_directory_is_read_through_the_bag_reader(capsys, tmp_path, signal):
+    src = tmp_path / 'rig.npz'
+    np.savez(src, data=signal, fs_hz=FS, rpm=1500.0, units='m/s^2',
+             channel_names=np.array(['s1', 's2']))
+    direct = run_json(capsys, src, '--bearing', '6206')
+    assert cli.main(['import', str(src), str(tmp_path / 'bag'), '--bearing', '6206']) == 0
+    capsys.readouterr()
+    via_bag = run_json(capsys, tmp_path / 'bag')
+    check_outer_race(via_bag)
+    assert via_bag['frequency_hz'] == pytest.approx(direct['frequency_hz'], rel=1e-4)
+    one = run_json(capsys, tmp_path / 'bag', '--channel', 's2', '--bearing', '6206')
+    assert list(one['channels']) == ['s2'] and one['fault'] == 'none'
+    (tmp_path / 'empty').mkdir()
+    code, out, err = run(capsys, tmp_path / 'empty', '--rpm', 1500)
+    assert code == 2 and 'is not a bag' in err
