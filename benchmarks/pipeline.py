@@ -70,7 +70,7 @@ class Listener:
         from diagnostic_msgs.msg import DiagnosticArray
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
-        from std_msgs.msg import Float32MultiArray
+        from std_msgs.msg import Float32MultiArray, String
 
         from bearing_monitor import msgs
 
@@ -84,10 +84,13 @@ class Listener:
         self.node.create_subscription(Float32MultiArray, msgs.FAULT_FREQUENCY_TOPIC,
                                       self._on_fault, msgs.accel_qos(1000))
         self.node.create_subscription(DiagnosticArray, msgs.DIAGNOSTICS_TOPIC, self._on_diag, 50)
+        self.node.create_subscription(String, msgs.WINDOW_STATUS_TOPIC, self._on_status,
+                                      msgs.accel_qos(1000))
 
     def reset(self) -> None:
         self.block_arrival: dict[int, float] = {}
         self.latencies: list[float] = []
+        self.analysis_ms: list[float] = []
         self.windows = 0
         self.blocks = 0
         self.values: dict[str, dict[str, str]] = {}
@@ -104,6 +107,9 @@ class Listener:
         t0 = self.block_arrival.get(f.stamp_ns)
         if t0 is not None:
             self.latencies.append(1e3 * (now - t0))
+
+    def _on_status(self, m) -> None:
+        self.analysis_ms.append(float(json.loads(m.data).get('analysis_ms', 'nan')))
 
     def _on_diag(self, m) -> None:
         for s in m.status:
@@ -133,12 +139,15 @@ def _run(listener: Listener, speedup: float, seconds: float,
     sim = listener.values.get('bearing_monitor: simulator', {})
     diag = listener.values.get('bearing_monitor: diagnosis input', {})
     lat = np.asarray(listener.latencies)
+    ana = np.asarray(listener.analysis_ms)
     expected_windows = listener.blocks * 1000 / 10000.0 / 0.5  # one window per 0.5 s of data
     return {
         'speedup': speedup,
         'cpu_percent': 100.0 * cpu / wall,
         'latency_p50_ms': float(np.percentile(lat, 50)) if lat.size else float('nan'),
         'latency_p99_ms': float(np.percentile(lat, 99)) if lat.size else float('nan'),
+        'analysis_p50_ms': float(np.percentile(ana, 50)) if ana.size else float('nan'),
+        'analysis_p99_ms': float(np.percentile(ana, 99)) if ana.size else float('nan'),
         'windows': listener.windows,
         'expected_windows': expected_windows,
         'lost_blocks': int(env.get('lost_blocks', '-1')),
@@ -165,7 +174,9 @@ def main() -> int:
         rt = _run(listener, 1.0, args.seconds)
         print(f'real time: node set CPU {rt["cpu_percent"]:.1f} % of one core, latency p50 '
               f'{rt["latency_p50_ms"]:.1f} ms, p99 {rt["latency_p99_ms"]:.1f} ms over '
-              f'{rt["windows"]} windows, lost blocks {rt["lost_blocks"]}', flush=True)
+              f'{rt["windows"]} windows (of which envelope analysis p50 '
+              f'{rt["analysis_p50_ms"]:.1f} ms, p99 {rt["analysis_p99_ms"]:.1f} ms), lost blocks '
+              f'{rt["lost_blocks"]}', flush=True)
         best = 1.0 if rt['lost_blocks'] == 0 else 0.0
         speed = 2.0
         while speed <= args.max:
