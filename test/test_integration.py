@@ -248,3 +248,25 @@ def test_demo_command_reports_detected_vs_expected(ros_domain: int) -> None:
     assert bad.returncode == 2
     assert bad.stderr.strip() == 'bearing-monitor demo: --duration must be in [0.5, 3600] s ' \
         '(got -1.0)'
+
+
+@pytest.mark.timeout(120)
+def test_monitor_runs_the_three_nodes_in_one_process(rig) -> None:
+    probe, procs = rig
+    repo = pathlib.Path(__file__).resolve().parents[1]
+    args = [sys.executable, '-m', 'bearing_monitor.nodes.monitor', '--ros-args']
+    for name in ('simulator', 'envelope', 'diagnosis', 'cwru_rig'):
+        args += ['--params-file', str(repo / 'config' / f'{name}.yaml')]
+    args += ['-p', f'simulator_node:speedup:={SPEEDUP}', '-p', 'simulator_node:front_defect:=ball']
+    log = open(procs.tmp / 'monitor.log', 'w')  # noqa: SIM115
+    proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT)
+    procs.procs['monitor'] = proc
+    assert probe.spin_until(lambda: probe.first('front', {'WARN', 'ERROR'}) is not None
+                            and probe.truth is not None, 60.0), procs.log('monitor')[-3000:]
+    # the CWRU-like rig: 6205 at 29.95 Hz, 12 kHz
+    assert probe.fs_hz == 12000.0
+    _, _, _, message, values = probe.first('front', {'WARN', 'ERROR'})
+    assert values['preset'] == '6205' and message.startswith('ball fault, ')
+    truth_hz = probe.truth['bearings']['front']['fault_hz']
+    assert abs(float(values['found_hz']) - truth_hz) / truth_hz < 0.005
+    assert procs.stop('monitor', signal.SIGTERM) == 0
