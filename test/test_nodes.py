@@ -312,7 +312,8 @@ def test_malformed_messages_are_counted_reported_and_survived(ros) -> None:
 
 
 def test_envelope_follows_the_stream_format(ros) -> None:
-    """Nothing fixed to 4 channels or 10 kHz: 3 channels at 12.8 kHz, lost block counted."""
+    """Nothing fixed to 4 channels or 10 kHz: 3 channels at 12.8 kHz; lost and out-of-order
+    blocks counted from the sequence numbers."""
     from bearing_monitor.nodes.envelope_node import EnvelopeNode
 
     env = EnvelopeNode(parameter_overrides=[Parameter('window_s', value=0.5),
@@ -327,7 +328,8 @@ def test_envelope_follows_the_stream_format(ros) -> None:
         assert spin_until(ros, lambda: pub.get_subscription_count() >= 1, 10.0)
         fs, n = 12800.0, 640
         rng = np.random.default_rng(1)
-        for seq in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21]:
+        # seq 10 lost, seq 12 arrives twice (the second copy is out of order)
+        for seq in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 12, 14, 15, 16, 17, 18, 19, 20, 21]:
             pub.publish(msgs.accel_to_msg(rng.normal(size=(3, n)), fs_hz=fs,
                                           channel_names=('x', 'y', 'z'), seq=seq,
                                           stamp_ns=(seq + 1) * 50_000_000))
@@ -339,6 +341,7 @@ def test_envelope_follows_the_stream_format(ros) -> None:
         assert (first['fs_hz'], first['n_samples']) == (fs, 6400)
         assert set(first['channels']) == {'x', 'y', 'z'}
         assert first['lost_blocks'] == 0 and second['lost_blocks'] == 1
+        assert second['out_of_order_blocks'] == 1
         assert second['last_block_seq'] == 20
     finally:
         env.destroy_node()
@@ -368,3 +371,36 @@ def test_use_sim_time_follows_the_simulator_clock(ros) -> None:
     finally:
         sim.destroy_node()
         diag.destroy_node()
+
+
+def test_a_flat_sensor_is_reported_not_diagnosed(ros) -> None:
+    from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+
+    sim = Simulator(SimulatorConfig(front_defect='none'))
+    env, diag = EnvelopeNode(), DiagnosisNode()
+    src = rclpy.create_node('source')
+    for n in (env, diag, src):
+        ros.add_node(n)
+    try:
+        pub = src.create_publisher(Float32MultiArray, msgs.ACCEL_TOPIC, msgs.accel_qos(100))
+        assert spin_until(ros, lambda: pub.get_subscription_count() >= 1, 10.0)
+        for k in range(15):
+            x = sim.generate(1000)
+            x[1] = 0.25  # s2 stuck at a constant value
+            pub.publish(msgs.accel_to_msg(x, fs_hz=1e4, channel_names=sim.channel_names, seq=k,
+                                          stamp_ns=(k + 1) * 100_000_000))
+            ros.spin_once(timeout_sec=0.01)
+        assert spin_until(ros, lambda: diag.decisions.get('front') is not None
+                          and diag.decisions['front'].window_seq >= 1, 20.0)
+        front, rear = diag.decisions['front'], diag.decisions['rear']
+        assert (front.level, front.fault, front.sensor_status) == ('WARN', 'none', 'flat')
+        assert front.message.endswith('; sensor status flat')
+        assert (rear.level, rear.sensor_status) == ('OK', 'ok')
+        statuses = {st.name: st for st in diag.statuses()}
+        st = statuses['bearing_monitor: front bearing']
+        assert st.level == DiagnosticStatus.WARN and st.hardware_id == 'front:6206'
+        assert {kv.key: kv.value for kv in st.values}['sensor_status'] == 'flat'
+    finally:
+        for n in (env, diag, src):
+            n.destroy_node()
