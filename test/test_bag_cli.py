@@ -347,9 +347,7 @@ def test_record_play_diagnosis_round_trip(ros_domain: int, tmp_path: pathlib.Pat
 # ------------------------------------------------------------------ samples diagnose
 
 def _analyze(path: pathlib.Path) -> dict:
-    result = _cli('analyze', str(path), '--json')
-    assert result.returncode == 0, result.stderr
-    return json.loads(result.stdout.strip().splitlines()[-1])
+    return _analyze_args(path)
 
 
 def test_sample_bags_analyze_to_their_fault() -> None:
@@ -496,3 +494,35 @@ def test_play_loop_and_clock(ros_domain: int) -> None:
     # /clock carries bag time (40 Hz and at each message), within the bag's span.
     assert len(clocks) > 40
     assert all(first <= c <= last for c in clocks)
+
+
+def test_import_text_record_with_options(shared_data: pathlib.Path,
+                                         tmp_path: pathlib.Path) -> None:
+    """IMS healthy baseline (text, 20 kHz, no metadata): rate, speed, bearing from options."""
+    ims = shared_data / 'ims' / '2004.02.12.10.32.39'
+    out = tmp_path / 'ims'
+    result = _cli('import', str(ims), str(out), '--fs', '20000', '--rpm', '2000',
+                  '--bearing', 'ZA-2115', '--channels', '2', '0', '--block-samples', '2000')
+    assert result.returncode == 0, result.stderr
+    stream = read_stream(out)
+    assert stream.rig.to_dict() == {
+        'shaft_hz': 2000 / 60, 'sample_rate_hz': 20000.0, 'channels': ['2', '0'],
+        'units': 'm/s^2', 'bearings': {'bearing': {'preset': 'ZA-2115', 'channels': ['0', '2']}},
+        'source': '2004.02.12.10.32.39'}
+    # 20480 rows: ten blocks of 2000 and the remaining 480 samples.
+    assert [b.n_samples for b in stream.blocks] == [2000] * 10 + [480]
+    assert [b.channel_names for b in stream.blocks[:1]] == [('2', '0')]
+    from_file = _analyze_args(ims, '--fs', '20000', '--rpm', '2000', '--bearing', 'ZA-2115',
+                              '--channel', '2')
+    from_bag = _analyze_args(out, '--channel', '2')
+    assert from_file['fault'] == from_bag['fault'] == 'none'  # a healthy baseline
+    assert from_bag['confidence'] == pytest.approx(from_file['confidence'], abs=1e-6)
+    bad = _cli('import', str(ims), str(tmp_path / 'bad'), '--fs', '20000', '--rpm', '2000',
+               '--channels', 'c9')
+    assert bad.returncode == 2 and "--channels ['c9'] not in" in bad.stderr
+
+
+def _analyze_args(path: pathlib.Path, *args: str) -> dict:
+    result = _cli('analyze', str(path), *args, '--json')
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout.strip().splitlines()[-1])
