@@ -468,3 +468,24 @@ def test_random_damage_gives_input_error_or_intact_data(bag: pathlib.Path,
             assert len(stream.blocks) == 50
             outcomes['read'] += 1
     assert outcomes['error'] >= 50
+
+
+def test_reads_a_bag_written_by_rosbags(bag: pathlib.Path, tmp_path: pathlib.Path) -> None:
+    """A rosbag2 MCAP bag from another writer (rosbags: CRC 0, 1 MiB chunks) reads the same."""
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    other = tmp_path / 'other'
+    with Writer(other, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {}
+        for m in open_bag(bag).messages():
+            if m.topic not in conns:
+                conns[m.topic] = writer.add_connection(m.topic, m.msgtype, typestore=store)
+            writer.write(conns[m.topic], m.log_time_ns, m.data)
+    ours, theirs = read_stream(bag), read_stream(other)
+    assert len(theirs.blocks) == len(ours.blocks) == 50
+    for a, b in zip(ours.blocks, theirs.blocks):
+        np.testing.assert_array_equal(a.data, b.data)
+    assert theirs.rig == ours.rig and theirs.truth == ours.truth

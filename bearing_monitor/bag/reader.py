@@ -142,10 +142,10 @@ class Bag:
             except (KeyError, TypeError, ValueError):
                 continue
             found = counts.get(name, 0)
-            if listed != found:
-                self.problems.append(
-                    f'{self.path / "metadata.yaml"}: lists {listed} messages on {name}, '
+            text = (f'{self.path / "metadata.yaml"}: lists {listed} messages on {name}, '
                     f'the .mcap files hold {found} readable ones')
+            if listed != found and text not in self.problems:
+                self.problems.append(text)
 
     # ------------------------------------------------------------------ summary
     @property
@@ -456,8 +456,8 @@ def _chunk_records(chunk: Any) -> list:
     """Records of a chunk: Schema/Channel objects and (channel_id, log_time, data) tuples.
 
     Decompresses and checks the CRC-32 as :func:`mcap.stream_reader.breakup_chunk`
-    does, then slices the message records directly (twice as fast as building
-    ``mcap`` Message objects, which matters at 10 kHz x 4 channels).
+    does, then slices the message records directly (faster than building
+    ``mcap`` Message objects; see benchmarks/bags.py).
 
     Raises
     ------
