@@ -83,7 +83,7 @@ def _families(bearing: BearingGeometry, shaft_hz: float) -> list[tuple[str, str,
 
 
 def fault_bands(bearing: BearingGeometry, shaft_hz: float, *, harmonics: int = 3,
-                sidebands: int = 1, slip_tolerance: float = 0.03,
+                sidebands: int = 1, slip_tolerance: float = 0.02,
                 slip_over: float = 0.005) -> tuple[FaultBand, ...]:
     """Bands of the fault frequencies, harmonics and sidebands.
 
