@@ -513,16 +513,10 @@ def _make_channel(rec: Any, schemas: dict[int, Any]) -> _Channel:
 
 # --------------------------------------------------------------------- decoding
 
-_STORE = None
-
-
 def _typestore():
-    global _STORE
-    if _STORE is None:
-        from rosbags.typesys import Stores, get_typestore
+    from bearing_monitor.bag.writer import jazzy_typestore
 
-        _STORE = get_typestore(Stores.ROS2_JAZZY)
-    return _STORE
+    return jazzy_typestore()
 
 
 def _typestore_has(msgtype: str) -> bool:

@@ -23,6 +23,7 @@ Rosbags' own MCAP writer is not used because it closes a chunk only past
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import pathlib
@@ -155,6 +156,14 @@ def dump_yaml(value: dict | list) -> str:
 
 # --------------------------------------------------------------------------- types
 
+@functools.lru_cache(maxsize=1)
+def jazzy_typestore() -> Any:
+    """rosbags' ROS 2 Jazzy type store (built once; no rclpy needed)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
 def type_definition(msgtype: str) -> tuple[str, str]:
     """Full ``ros2msg`` definition text and RIHS01 hash of a ROS 2 Jazzy message type.
 
@@ -167,9 +176,7 @@ def type_definition(msgtype: str) -> tuple[str, str]:
     InputError
         The type is not in the Jazzy type store.
     """
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
+    store = jazzy_typestore()
     if msgtype not in store.fielddefs:
         msg = (f'message type {msgtype!r} is unknown to the ROS 2 Jazzy type store; '
                'give its definition and type hash explicitly')
