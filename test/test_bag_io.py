@@ -270,8 +270,9 @@ def test_flushed_chunks_survive_without_close(tmp_path: pathlib.Path) -> None:
         w.write('/x', IMPORT_EPOCH_NS + i * 100_000_000, payload)
     b = open_bag(path)  # read while the writer is still open, as after a kill
     times = [m.log_time_ns for m in b.messages()]
-    lost_s = (IMPORT_EPOCH_NS + 30 * 100_000_000 - times[-1]) / 1e9
-    assert len(times) >= 26 and lost_s <= 0.5
+    # Chunks closed before t = 0.5, 1.0, ... 3.0 s: everything before 3.0 s is on
+    # disk, only the message of t = 3.0 s sits in the open chunk.
+    assert times == [IMPORT_EPOCH_NS + i * 100_000_000 for i in range(30)]
     assert any('metadata.yaml: missing' in p for p in b.problems)
     assert any('ends without footer' in p for p in b.problems)
     w.close()
