@@ -138,6 +138,9 @@ def band_statistics(spec: npt.NDArray[np.complex128], n_bands: int, *, df_hz: fl
         raise ValueError(msg)
     lead = spec.shape[:-1]
     # Single precision is ample for band statistics and halves the FFT cost.
+    # Twice the critical rate: |c|^2 spans twice the bandwidth, and an aliased
+    # SES misjudges the negentropy (critically sampled, a healthy IMS channel
+    # got a band whose envelope read as a ball fault).
     length = scipy.fft.next_fast_len(2 * nb, real=False)
     buf = np.zeros((*lead, n_bands, length), dtype=np.complex64)
     buf[..., :nb] = spec[..., 1:1 + nb * n_bands].reshape(*lead, n_bands, nb)
