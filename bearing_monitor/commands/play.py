@@ -77,17 +77,22 @@ def run(args: argparse.Namespace) -> int:
     from bearing_monitor.commands.record import _msg_class
 
     bag = open_bag(args.bag)
-    messages = list(bag.messages(args.topics))
+    # A first pass finds damage and the time origin without holding the bag in
+    # memory; playback then streams it (an hour at 4 x 10 kHz is 0.6 GB).
+    bag.scan()
     if bag.problems:
         more = f' (and {len(bag.problems) - 1} more)' if len(bag.problems) > 1 else ''
         msg = (f'{bag.problems[0]}{more}; run `bearing-monitor bag repair {args.bag}` first')
         raise InputError(msg)
-    if not messages:
+    topics = {name: t for name, t in bag.topics.items()
+              if t.message_count and (not args.topics or name in args.topics)}
+    if not topics:
         what = f' on {" ".join(args.topics)}' if args.topics else ''
         msg = f'{bag.path}: empty bag, no messages{what} to play'
         raise InputError(msg)
-    messages.sort(key=lambda m: m.log_time_ns)
-    topics = bag.topics
+    # Times are relative to the bag's start (as ros2 bag play does), also when
+    # only some topics are played.
+    first = bag.time_range_ns[0]
 
     import rclpy
     from rclpy.duration import Duration
@@ -103,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('bearing_monitor_player')
     publishers = {}
-    for name in sorted({m.topic for m in messages}):
+    for name in sorted(topics):
         info = topics[name]
         try:
             cls = _msg_class(info.msgtype)
@@ -126,7 +131,6 @@ def run(args: argparse.Namespace) -> int:
         msg.clock.sec, msg.clock.nanosec = divmod(int(bag_ns), 1_000_000_000)
         clock_pub.publish(msg)
 
-    first = messages[0].log_time_ns
     sent = 0
     try:
         deadline = time.monotonic() + 60.0
@@ -145,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
         while not stop['flag']:
             start = time.monotonic()
             next_clock = start
-            for m in messages:
+            for m in bag.messages(topics):
                 due = start + (m.log_time_ns - first) / 1e9 / args.rate
                 while not stop['flag']:
                     now = time.monotonic()
