@@ -45,7 +45,9 @@ def _start(speedup: float) -> list[subprocess.Popen]:
     for node in NODES:
         args = [sys.executable, '-m', f'bearing_monitor.nodes.{node}', '--ros-args']
         if node == 'simulator_node':
-            args += ['-p', f'speedup:={speedup}', '-p', 'publish_clock:=false']
+            # stream only once the envelope node and this listener are matched
+            args += ['-p', f'speedup:={speedup}', '-p', 'publish_clock:=false',
+                     '-p', 'wait_for_subscribers:=2']
         procs.append(subprocess.Popen(args, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))
     return procs
@@ -115,17 +117,18 @@ class Listener:
         for s in m.status:
             self.values[s.name] = {kv.key: kv.value for kv in s.values}
 
-    def spin(self, seconds: float) -> None:
+    def spin(self, seconds: float, until=None) -> None:
         end = time.monotonic() + seconds
-        while time.monotonic() < end:
+        while time.monotonic() < end and not (until and until()):
             self.executor.spin_once(timeout_sec=0.02)
 
 
 def _run(listener: Listener, speedup: float, seconds: float,
-         warmup_s: float = 4.0) -> dict[str, float]:
+         warmup_s: float = 2.0) -> dict[str, float]:
     procs = _start(speedup)
     try:
-        listener.spin(warmup_s)  # imports, discovery, first windows
+        listener.spin(60.0, until=lambda: listener.windows > 0)  # imports, discovery
+        listener.spin(warmup_s)  # a few windows in steady state
         listener.reset()
         cpu0 = sum(_cpu_s(p.pid) for p in procs)
         t0 = time.monotonic()
@@ -180,7 +183,7 @@ def main() -> int:
         best = 1.0 if rt['lost_blocks'] == 0 else 0.0
         speed = 2.0
         while speed <= args.max:
-            r = _run(listener, speed, 8.0, warmup_s=4.0)
+            r = _run(listener, speed, 8.0)
             ok = (r['lost_blocks'] == 0 and r['behind_s'] < 0.5
                   and r['windows'] >= 0.9 * r['expected_windows'] - 2)
             print(f'speed-up {speed:g}x: CPU {r["cpu_percent"]:.0f} %, lost {r["lost_blocks"]}, '
