@@ -36,6 +36,10 @@ from bearing_monitor.nodes.common import (LEVEL_RANK, InputErrors, accepted,
 
 TRACKER_RANGES = {'declare_windows': (1, 100), 'clear_windows': (1, 100),
                   'min_confidence': (0.0, 1.0)}
+#: Descriptor ranges of DiagnosisConfig fields (the dataclass still validates).
+DIAGNOSIS_RANGES = {'harmonics': (1, 20), 'min_lines': (1, 20), 'tolerance_bins': (0, 10),
+                    'line_ratio': (1.0, 1000.0), 'detect_score': (0.0, 1000.0),
+                    'slip': (0.0, 0.5), 'raw_max_hz': (1.0, 1.0e6)}
 #: Windows kept waiting for their missing parts before they count as incomplete.
 MAX_PENDING = 8
 _PARTS = ('spectrum', 'envelope', 'band', 'status')
@@ -48,7 +52,8 @@ class DiagnosisNode(Node):
         super().__init__('diagnosis_node', **kwargs)
         self._tracker_cfg: TrackerConfig = declare_config(self, TrackerConfig,
                                                           ranges=TRACKER_RANGES)
-        self._diag_cfg: DiagnosisConfig = declare_config(self, DiagnosisConfig)
+        self._diag_cfg: DiagnosisConfig = declare_config(self, DiagnosisConfig,
+                                                         ranges=DIAGNOSIS_RANGES)
         self._timeout_s = float(declare(
             self, 'data_timeout_s', 3.0,
             'A bearing is STALE when no analysed window arrived for this long, s '

@@ -31,6 +31,11 @@ from bearing_monitor.nodes.common import (InputErrors, accepted, config_from_cha
                                           declare_config, guarded, make_status, rejected)
 
 STREAM_RANGES = {'window_s': (0.01, 60.0), 'overlap': (0.0, 0.95)}
+#: Descriptor ranges of AnalysisConfig fields (the dataclass still validates).
+ANALYSIS_RANGES = {'kurtogram_max_level': (1, 10), 'min_bandwidth_hz': (1.0, 1.0e6),
+                   'envelope_max_hz': (1.0, 1.0e6), 'envelope_segment_s': (0.01, 60.0),
+                   'spectrum_segment_s': (0.01, 60.0), 'taper_fraction': (0.0, 1.0),
+                   'iso_group': (1, 2)}
 
 
 class EnvelopeNode(Node):
@@ -43,7 +48,8 @@ class EnvelopeNode(Node):
                        'Demodulation band (low, high) Hz used when band_selection is fixed; '
                        '[0, 0] = none')
         self._analysis: AnalysisConfig = declare_config(
-            self, AnalysisConfig, defaults={'fixed_band_hz': self._band(band)})
+            self, AnalysisConfig, ranges=ANALYSIS_RANGES,
+            defaults={'fixed_band_hz': self._band(band)})
         depth = int(declare(self, 'qos_depth', 100,
                             'History depth of the subscription and of the outputs',
                             read_only=True, value_range=(1, 100_000)))
