@@ -235,3 +235,27 @@ def test_rarer_kind_explained_by_a_common_one_yields_to_it():
     assert d.fault == 'outer_race' and d.confidence > 0.9
     greedy = diagnose(wa, bearing=G, shaft_hz=SHAFT, config=DiagnosisConfig(prior_margin=1e-9))
     assert greedy.fault == 'ball'
+
+
+@pytest.mark.parametrize('with_sidebands', [False, True])
+def test_family_at_no_kinematic_frequency_is_not_a_call(with_sidebands):
+    # CWRU 3003 (0.028 in inner race) shows a strong 4.28 fr family that is no
+    # 6205 frequency: a family the geometry does not predict names no fault,
+    # with or without shaft-rate sidebands (docs/analysis.md, "Reaching 12 of 15").
+    f0 = 4.28 * SHAFT
+    lines = [(h * f0, 10.0) for h in (1, 2, 3)]
+    if with_sidebands:
+        lines += [(h * f0 + s * SHAFT, 6.0) for h in (1, 2, 3) for s in (-1, 1)]
+    d = diagnose(WindowAnalysis((lines_channel(lines),)), bearing=G, shaft_hz=SHAFT)
+    assert d.fault == 'none' and d.frequency_hz is None and d.confidence < 0.01
+    assert set(d.channels['s1']['scores'].values()) == {0.0}
+
+
+def test_cage_lines_alone_at_one_hz_bins_are_not_a_call():
+    # FTF harmonics are all CWRU 187 (0.014 in ball) shows; at 1 Hz bins the cage
+    # comb cannot tell a line from its neighbourhood, and healthy IMS channels
+    # would score 4.7 on it, so cage-only evidence is not a call of any kind.
+    lines = [(h * F.ftf_hz, 10.0) for h in (1, 2, 3, 4)]
+    d = diagnose(WindowAnalysis((lines_channel(lines),)), bearing=G, shaft_hz=SHAFT)
+    assert d.fault == 'none' and d.confidence < 0.01
+    assert d.channels['s1']['scores']['cage'] == 0.0

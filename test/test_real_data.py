@@ -70,8 +70,10 @@ def test_cwru_tally_wrong_kind_at_most_once(capsys, shared_data):
 
 
 @pytest.mark.timeout(120)
-@pytest.mark.xfail(strict=True, reason='measured 10/15: 3003, 120, 187, 224 and 199 abstain '
-                                       '(see docs/analysis.md)')
+@pytest.mark.xfail(strict=True, reason='measured 10/15: 3003, 120, 187, 224 and 199 abstain; '
+                                       'none of them holds a family of its own kind in any '
+                                       'band or resolution (docs/analysis.md, "Reaching 12 '
+                                       'of 15")')
 def test_cwru_acceptance_twelve_of_fifteen(capsys, shared_data):
     right = sum(cwru(capsys, shared_data, r)['fault'] == TRUTH[r] for r in TRUTH)
     assert right >= 12
@@ -122,3 +124,27 @@ def test_streaming_windows_never_name_a_wrong_kind(shared_data):
         assert set(calls) <= {truth, 'none'}, (rec_id, calls)
         right[rec_id] = np.mean([c == truth for c in calls])
     assert all(right[r] >= 0.8 for r in CLEAR), right
+
+
+@pytest.mark.timeout(120)
+def test_a_speed_error_names_no_wrong_kind(shared_data):
+    """A held-out proxy: the shaft speed off by 0.5-1 % moves every comb, yet no record
+    names a wrong kind, and the clear records stay right within 0.5 %."""
+    from bearing_monitor.core.analysis import analyze_window, diagnose
+    from bearing_monitor.core.bearing import bearing_preset
+    from bearing_monitor.recording import load_recording
+
+    g = bearing_preset('6205')
+    analyses = {}
+    for rec_id in TRUTH:
+        rec = load_recording(shared_data / 'cwru' / f'{rec_id}.mat', rpm=1750 if rec_id in
+                             ('3003', '3007') else None)
+        analyses[rec_id] = (analyze_window(rec.data, fs_hz=rec.fs_hz,
+                                           channel_names=rec.channel_names, units=rec.units),
+                            rec.shaft_hz)
+    for factor in (0.99, 0.995, 1.005, 1.01):
+        calls = {r: diagnose(wa, bearing=g, shaft_hz=fr * factor).fault
+                 for r, (wa, fr) in analyses.items()}
+        assert all(calls[r] in (TRUTH[r], 'none') for r in TRUTH), (factor, calls)
+        if factor in (0.995, 1.005):
+            assert all(calls[r] == TRUTH[r] for r in CLEAR), (factor, calls)
