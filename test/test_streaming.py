@@ -169,3 +169,43 @@ def test_rig_info_accepts_comma_channel_string() -> None:
     rig = RigInfo.from_dict({'bearings': {'de': {'preset': '6205', 'channels': 'DE,FE'}}})
     assert rig.bearings['de']['channels'] == ('DE', 'FE')
     assert rig.shaft_hz is None
+
+
+def _sim_run(seconds: float, **config):
+    """run_stream over a contact-mode simulator run with the paper rig's two bearings."""
+    from bearing_monitor.core.simulator import Simulator, SimulatorConfig
+    from bearing_monitor.core.streaming import run_stream
+
+    sim = Simulator(SimulatorConfig(seed=3, **config))
+    blocks = [AccelBlock(sim.generate(1000), FS, sim.channel_names, k,
+                         int(round((k + 1) * 0.1e9))) for k in range(int(seconds * 10))]
+    rig = {'shaft_hz': 25.0, 'sample_rate_hz': FS, 'channels': list(sim.channel_names),
+           'units': 'm/s^2',
+           'bearings': {b: {'preset': '6206', 'channels': list(ch)}
+                        for b, ch in sim.channel_bearings.items()}}
+    return sim, run_stream(blocks, rig)
+
+
+@pytest.mark.timeout(120)
+def test_line_transmitted_to_the_healthy_bearing_is_attributed_to_the_faulty_one() -> None:
+    # The rear sensors see the front outer-race impacts too (same 88 Hz line,
+    # 25 dB weaker above 1 kHz): the rear bearing must stay healthy, and say why.
+    sim, res = _sim_run(4.0, front_defect='outer_race', rear_defect='none')
+    truth = sim.ground_truth()['bearings']['front']['fault_hz']
+    front, rear = res.final['front'], res.final['rear']
+    assert front.fault == 'outer_race'
+    assert abs(front.frequency_hz - truth) < 0.005 * truth
+    assert rear.fault == 'none' and rear.level == 'OK'
+    assert all(d.candidate == 'none' for d in res.decisions['rear'])
+    assert 'transmitted from front' in rear.message
+
+
+@pytest.mark.timeout(120)
+def test_two_faulty_bearings_both_keep_their_fault() -> None:
+    # A (smaller) defect on the rear bearing too, as on the paper's rig: both
+    # bearings vibrate strongly, so neither line is explained as transmission.
+    _, res = _sim_run(4.0, front_defect='outer_race', rear_defect='outer_race',
+                      rear_defect_length_m=1.0e-3, rear_defect_depth_m=0.5e-3)
+    assert res.final['front'].fault == 'outer_race'
+    assert res.final['rear'].fault == 'outer_race'
+    assert 'transmitted' not in res.final['rear'].message

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +30,7 @@ from bearing_monitor.errors import ConfigError, InputError
 __all__ = [
     'AccelBlock',
     'BearingDecision',
+    'BearingWindow',
     'HysteresisTracker',
     'MAX_BLOCK_VALUES',
     'RigInfo',
@@ -540,7 +541,7 @@ class HysteresisTracker:
             self._tracks.pop(bearing, None)
 
     def update(self, bearing: str, diagnosis: Any, *, expected: Mapping[str, float] | None = None,
-               window_seq: int = 0, stamp_ns: int = 0) -> BearingDecision:
+               note: str = '', window_seq: int = 0, stamp_ns: int = 0) -> BearingDecision:
         """Feed one window's :class:`~bearing_monitor.core.analysis.Diagnosis` of a bearing.
 
         Parameters
@@ -552,6 +553,8 @@ class HysteresisTracker:
         expected : mapping, optional
             Kinematic frequencies (``FaultFrequencies.as_dict()``), Hz, to
             report the expected line of the declared fault.
+        note : str, optional
+            Appended to the message (e.g. a line attributed to another bearing).
         window_seq, stamp_ns : int
             Copied into the decision.
         """
@@ -595,6 +598,8 @@ class HysteresisTracker:
         if sensor != 'ok':
             level = 'ERROR' if level == 'ERROR' else 'WARN'
             message += f'; sensor status {sensor}'
+        if note:
+            message += f'; {note}'
         band = tuple(float(b) for b in diagnosis.band_hz)
         return BearingDecision(bearing=bearing, level=level, fault=t.declared,
                                frequency_hz=t.frequency_hz, expected_hz=exp_hz,
@@ -716,9 +721,95 @@ def channels_from_topics(status: Mapping[str, Any], spectrum: Any, envelope: Any
     return WindowAnalysis(channels=tuple(out))
 
 
+class BearingWindow(NamedTuple):
+    """One bearing's result for one window, as :func:`diagnose_window` gives it.
+
+    Attributes
+    ----------
+    diagnosis : Diagnosis
+        The bearing's diagnosis on its own channels (fault ``'none'`` when its
+        line was attributed to another bearing).
+    expected : dict
+        Kinematic frequencies of the bearing (``FaultFrequencies.as_dict()``), Hz.
+    note : str
+        Why a line seen here is not this bearing's fault ('' otherwise).
+    """
+
+    diagnosis: Any
+    expected: dict[str, float]
+    note: str = ''
+
+
+#: A fault line seen on several bearings at the same frequency belongs to the
+#: bearing whose sensors vibrate most above :data:`HF_FLOOR_HZ`; on another
+#: bearing it counts as transmitted when that bearing's high-frequency RMS is
+#: below this fraction of the strongest one's (0.5 = -6 dB).
+TRANSMISSION_RATIO = 0.5
+#: Two bearings' lines are the same physical line within this relative distance.
+SAME_LINE_TOLERANCE = 0.01
+#: Lower edge of the high-frequency band whose RMS locates the impacts, Hz
+#: (capped at a quarter of the sample rate for slowly sampled data).
+HF_FLOOR_HZ = 1000.0
+
+
+def _hf_rms(channels: Sequence[Any]) -> float:
+    """Largest high-frequency RMS of a bearing's valid channels (input units)."""
+    best = 0.0
+    for ch in channels:
+        if ch.sensor_status != 'ok' or ch.spectrum.size == 0:
+            continue
+        lo = min(HF_FLOOR_HZ, 0.25 * ch.fs_hz)
+        k0 = int(math.ceil(lo / ch.spectrum_df_hz))
+        amp = np.asarray(ch.spectrum[k0:], dtype=np.float64)
+        best = max(best, float(np.sqrt(0.5 * np.dot(amp, amp))))
+    return best
+
+
+def _attribute_shared_lines(results: dict[str, BearingWindow], strength: dict[str, float],
+                            ratio: float, tolerance: float) -> dict[str, BearingWindow]:
+    """Keep a fault only on the bearing whose sensors see the impacts strongest.
+
+    A defect's impacts travel through the shaft and the frame to every sensor,
+    so the neighbour of a faulty bearing shows the same envelope line, weaker
+    in absolute terms but often as prominent over its quieter background. The
+    sensor nearest the defect sees the most high-frequency energy (the
+    transfer path attenuates it: Randall & Antoni 2011, sec. 2); a bearing
+    showing the same fault at the same frequency with less than ``ratio``
+    times the strongest high-frequency RMS is reported healthy, with a note
+    saying where the line belongs. Two comparably strong bearings both keep it.
+    """
+    faulty = {b: r for b, r in results.items()
+              if r.diagnosis.fault != 'none' and r.diagnosis.frequency_hz is not None}
+    out = dict(results)
+    for bearing, r in faulty.items():
+        f = float(r.diagnosis.frequency_hz)
+        for other, o in faulty.items():
+            if other == bearing or o.diagnosis.fault != r.diagnosis.fault:
+                continue
+            if abs(float(o.diagnosis.frequency_hz) - f) > tolerance * f:
+                continue
+            if strength[bearing] < ratio * strength[other]:
+                fault_words = r.diagnosis.fault.replace('_', ' ')
+                db = 20.0 * math.log10(max(strength[bearing], 1e-300) / strength[other])
+                note = (f'{fault_words} line at {f:.1f} Hz transmitted from {other} '
+                        f'({db:.0f} dB weaker above {HF_FLOOR_HZ:.0f} Hz)')
+                out[bearing] = BearingWindow(
+                    replace(r.diagnosis, fault='none', frequency_hz=None, confidence=0.0),
+                    r.expected, note)
+                break
+    return out
+
+
 def diagnose_window(analysis: Any, rig: RigInfo, *, config: Any = None,
-                    shaft_hz: float | None = None) -> dict[str, tuple[Any, dict[str, float]]]:
+                    shaft_hz: float | None = None,
+                    transmission_ratio: float = TRANSMISSION_RATIO
+                    ) -> dict[str, BearingWindow]:
     """Diagnose each bearing of the rig on its own channels.
+
+    A line found on several bearings at the same frequency is kept only on
+    the bearing whose sensors vibrate most at high frequency (see
+    :data:`TRANSMISSION_RATIO`): the healthy neighbour of a faulty bearing is
+    not declared faulty.
 
     Parameters
     ----------
@@ -727,12 +818,15 @@ def diagnose_window(analysis: Any, rig: RigInfo, *, config: Any = None,
     config : DiagnosisConfig, optional
     shaft_hz : float, optional
         Used when the rig does not give the shaft speed, Hz.
+    transmission_ratio : float, optional
+        High-frequency RMS fraction below which a shared line counts as
+        transmitted, (0, 1].
 
     Returns
     -------
     dict
-        ``{bearing: (Diagnosis, expected kinematic frequencies dict)}`` for the
-        bearings whose channels are present in the window.
+        ``{bearing: BearingWindow}`` for the bearings whose channels are
+        present in the window.
 
     Raises
     ------
@@ -746,17 +840,22 @@ def diagnose_window(analysis: Any, rig: RigInfo, *, config: Any = None,
     if f_r is None:
         msg = 'shaft speed unknown: the rig gives none and no shaft_hz fallback is set'
         raise InputError(msg)
+    if not 0.0 < transmission_ratio <= 1.0:
+        msg = f'transmission_ratio must be in (0, 1] (got {transmission_ratio!r})'
+        raise ConfigError(msg)
     cfg = config if config is not None else DiagnosisConfig()
     by_name = {ch.name: ch for ch in analysis.channels}
     out = {}
+    strength = {}
     for bearing, spec in rig.bearings.items():
         chans = tuple(by_name[c] for c in spec['channels'] if c in by_name)
         if not chans:
             continue
         geometry = bearing_preset(spec['preset'])
         d = diagnose(WindowAnalysis(channels=chans), bearing=geometry, shaft_hz=f_r, config=cfg)
-        out[bearing] = (d, geometry.frequencies(f_r).as_dict())
-    return out
+        out[bearing] = BearingWindow(d, geometry.frequencies(f_r).as_dict())
+        strength[bearing] = _hf_rms(chans)
+    return _attribute_shared_lines(out, strength, transmission_ratio, SAME_LINE_TOLERANCE)
 
 
 @dataclass
@@ -815,9 +914,9 @@ def run_stream(blocks: Iterable[AccelBlock], rig: RigInfo | Mapping[str, Any], *
     for block in blocks:
         for window in buf.push(block):
             wa = analyze_stream_window(window, config=analysis, units=info.units)
-            for bearing, (d, expected) in diagnose_window(wa, info, config=diagnosis,
-                                                          shaft_hz=shaft_hz).items():
+            for bearing, bw in diagnose_window(wa, info, config=diagnosis,
+                                               shaft_hz=shaft_hz).items():
                 result.decisions[bearing].append(track.update(
-                    bearing, d, expected=expected, window_seq=window.window_seq,
-                    stamp_ns=window.stamp_ns))
+                    bearing, bw.diagnosis, expected=bw.expected, note=bw.note,
+                    window_seq=window.window_seq, stamp_ns=window.stamp_ns))
     return result

@@ -190,9 +190,9 @@ class DiagnosisNode(Node):
         stamp = int(status.get('stamp_ns', 0))
         now = time.monotonic()
         rows = []
-        for bearing, (diagnosis, expected) in results.items():
-            dec = self._tracker.update(bearing, diagnosis, expected=expected, window_seq=seq,
-                                       stamp_ns=stamp)
+        for bearing, bw in results.items():
+            dec = self._tracker.update(bearing, bw.diagnosis, expected=bw.expected,
+                                       note=bw.note, window_seq=seq, stamp_ns=stamp)
             self._decisions[bearing] = dec
             self._last_window[bearing] = now
             rows.append((bearing, [
