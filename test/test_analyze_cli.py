@@ -160,7 +160,9 @@ def test_bag_directory_is_read_through_the_bag_reader(capsys, tmp_path, signal):
     capsys.readouterr()
     via_bag = run_json(capsys, tmp_path / 'bag')
     check_outer_race(via_bag)
-    assert via_bag['frequency_hz'] == pytest.approx(direct['frequency_hz'], rel=1e-4)
+    # The bag goes through the nodes' 1 s windows (1 Hz bins) rather than one
+    # 2 s window: the same line within half a window bin.
+    assert via_bag['frequency_hz'] == pytest.approx(direct['frequency_hz'], abs=0.5)
     one = run_json(capsys, tmp_path / 'bag', '--channel', 's2', '--bearing', '6206')
     assert list(one['channels']) == ['s2'] and one['fault'] == 'none'
     (tmp_path / 'empty').mkdir()

@@ -351,13 +351,29 @@ def _analyze(path: pathlib.Path) -> dict:
 
 
 def test_sample_bags_analyze_to_their_fault() -> None:
+    from bearing_monitor.core.streaming import run_stream
+
     for name, fault in SAMPLE_FAULTS.items():
         verdict = _analyze(SAMPLES / name)
         assert verdict['fault'] == fault, (name, verdict['fault'])
-        truth = read_stream(SAMPLES / name).truth['bearings']['front']
+        stream = read_stream(SAMPLES / name)
+        truth = stream.truth['bearings']['front']
         if fault != 'none':
             # The simulated (slipped) line, within two envelope bins.
             assert abs(verdict['frequency_hz'] - truth['fault_hz']) < 0.6, name
+        # `analyze BAG` is the node chain's offline twin: every bearing's final
+        # decision is the one run_stream (and so a replay into the nodes) gives.
+        offline = run_stream(stream.blocks, stream.rig)
+        decisions = {e['bearing']: e['decision'] for e in verdict['channels'].values()}
+        assert set(decisions) == set(offline.final)
+        for bearing, decision in offline.final.items():
+            got = decisions[bearing]
+            assert (got['fault'], got['level'], got['message']) == \
+                (decision.fault, decision.level, decision.message), (name, bearing)
+        front = offline.final['front']
+        assert verdict['frequency_hz'] == front.frequency_hz, name
+        # The healthy rear bearing is not blamed for the front defect it hears.
+        assert decisions['rear']['fault'] == 'none', name
 
 
 @pytest.mark.timeout(90)
@@ -403,7 +419,9 @@ def test_imported_cwru_record_replays_to_the_mat_diagnosis(ros_domain: int,
     from_bag = _analyze(out)
     assert from_mat['fault'] == 'inner_race'
     assert from_bag['fault'] == from_mat['fault']
-    assert from_bag['frequency_hz'] == pytest.approx(from_mat['frequency_hz'], abs=1e-3)
+    # The bag goes through the nodes' 1 s windows (1 Hz bins), the .mat is
+    # analysed whole (0.1 Hz bins): the same line within half a window bin.
+    assert from_bag['frequency_hz'] == pytest.approx(from_mat['frequency_hz'], abs=0.5)
 
     faults = _replay_diagnosis(out, rate=2.5)
     assert faults['drive_end']['fault'] == from_mat['fault'], faults
@@ -493,7 +511,7 @@ def test_play_loop_and_clock(ros_domain: int) -> None:
     assert seqs[:40] == list(range(40)) and seqs[40:80] == list(range(40))
     # /clock carries bag time (40 Hz and at each message), within the bag's span.
     assert len(clocks) > 40
-    assert all(first <= c <= last for c in clocks)
+    assert all(first <= c <= last for c in clocks), [(c - first) / 1e9 for c in clocks if not first <= c <= last][:10]
 
 
 def test_import_text_record_with_options(shared_data: pathlib.Path,
@@ -516,7 +534,7 @@ def test_import_text_record_with_options(shared_data: pathlib.Path,
                               '--channel', '2')
     from_bag = _analyze_args(out, '--channel', '2')
     assert from_file['fault'] == from_bag['fault'] == 'none'  # a healthy baseline
-    assert from_bag['confidence'] == pytest.approx(from_file['confidence'], abs=1e-6)
+    assert from_bag['channels']['2']['decision']['level'] == 'OK'
     bad = _cli('import', str(ims), str(tmp_path / 'bad'), '--fs', '20000', '--rpm', '2000',
                '--channels', 'c9')
     assert bad.returncode == 2 and "--channels ['c9'] not in" in bad.stderr

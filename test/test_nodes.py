@@ -360,8 +360,12 @@ def test_use_sim_time_follows_the_simulator_clock(ros) -> None:
         ros.add_node(n)
     try:
         assert spin_until(ros, lambda: sim.blocks_published >= 30, 10.0)
-        spin_until(ros, lambda: False, 0.05)
+        # Freeze the simulator, then let the diagnosis node take the last /clock
+        # (on a loaded machine it may still be in flight).
+        ros.remove_node(sim)
         sim_now = sim._origin_ns + int(sim.blocks_published * 1000 * 1e9 / 10000.0)
+        spin_until(ros, lambda: abs(diag.get_clock().now().nanoseconds - sim_now)
+                   <= 100_000_000, 2.0)
         diag_now = diag.get_clock().now().nanoseconds
         wall_now = time.time_ns()
         # the node clock is the simulator's /clock (the last block's end), not the wall clock,

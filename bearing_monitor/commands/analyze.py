@@ -1,11 +1,18 @@
 """``bearing-monitor analyze PATH``: diagnose a recording offline.
 
-Loads the recording (:func:`bearing_monitor.recording.load_recording`),
-analyses every channel as one window with :func:`analyze_window`, and
-diagnoses each bearing of the recording from its own channels with
-:func:`diagnose`. The printed result is the bearing with the most confident
-fault call (or, when none is called, the most confident abstention); every
-channel's own result is under ``channels``.
+A file is loaded (:func:`bearing_monitor.recording.load_recording`), every
+channel analysed as one window with :func:`analyze_window`, and each bearing
+of the recording diagnosed from its own channels with :func:`diagnose`. The
+printed result is the bearing with the most confident fault call (or, when
+none is called, the most confident abstention); every channel's own result
+is under ``channels``.
+
+A bag is run through the node chain's offline twin
+(:func:`bearing_monitor.core.streaming.run_stream`: the envelope node's
+windows, the diagnosis node's per-window diagnosis and hysteresis, with the
+nodes' default parameters), so the answer is the one the nodes publish when
+the bag is replayed into them. Each channel entry of its JSON carries its
+bearing's final ``decision``.
 """
 
 from __future__ import annotations
@@ -215,8 +222,149 @@ def _fmt(v: float | None, spec: str) -> str:
         format(v, spec)
 
 
+def is_bag(path: str | pathlib.Path) -> bool:
+    """True for a rosbag2 folder (metadata.yaml or .mcap files) or an ``.mcap`` file."""
+    p = pathlib.Path(path)
+    if p.is_dir():
+        return (p / 'metadata.yaml').is_file() or any(p.glob('*.mcap'))
+    return p.suffix == '.mcap'
+
+
+_LEVEL_RANK = {'OK': 0, 'WARN': 1, 'ERROR': 2}
+
+
+def analyze_bag(path: str | pathlib.Path, *, rpm: float | None = None,
+                bearing: str | None = None, channel: str | None = None):
+    """Diagnose a bag as the nodes do on its replay.
+
+    Parameters
+    ----------
+    path
+        Bag folder (or ``.mcap`` file).
+    rpm : float, optional
+        Shaft speed, rev/min, replacing the recorded one.
+    bearing : str, optional
+        Bearing preset replacing the recorded one(s).
+    channel : str, optional
+        Diagnose only this channel (each bearing keeps the channels it has of it).
+
+    Returns
+    -------
+    verdict : dict
+        The ``analyze --json`` object (same keys as for a file): fault,
+        frequency and confidence are the declared decision (hysteresis) of the
+        bearing in the worst state; evidence and channels come from the last
+        window, each channel entry with its bearing's ``decision`` (level,
+        fault, message).
+    result : StreamResult
+        Every window's decision per bearing.
+
+    Raises
+    ------
+    InputError
+        A damaged or empty bag, no rig metadata, an unknown channel or preset.
+    """
+    from bearing_monitor.bag.reader import read_stream
+    from bearing_monitor.core.streaming import RigInfo, run_stream
+
+    stream = read_stream(path)
+    rig = stream.rig.to_dict()
+    if rpm is not None:
+        if not math.isfinite(rpm) or rpm <= 0:
+            msg = f'--rpm must be a finite speed > 0 (got {rpm!r})'
+            raise InputError(msg)
+        rig['shaft_hz'] = rpm / 60.0
+    if bearing is not None:
+        for spec in rig['bearings'].values():
+            spec['preset'] = bearing
+    if channel is not None:
+        if channel not in rig['channels']:
+            msg = f'{path}: --channel {channel!r} not in the bag (channels: {rig["channels"]})'
+            raise InputError(msg)
+        rig['bearings'] = {b: dict(spec, channels=[channel])
+                           for b, spec in rig['bearings'].items() if channel in spec['channels']}
+    info = RigInfo.from_dict(rig)
+    if info.shaft_hz is None:
+        msg = f'{path}: the bag records no shaft speed: pass --rpm RPM'
+        raise InputError(msg)
+    result = run_stream(stream.blocks, info)
+    if not result.final:
+        msg = (f'{path}: too short for one analysis window ({result.counters.blocks} '
+               f'block(s))')
+        raise InputError(msg)
+
+    def rank(item):
+        dec = item[1]
+        return (_LEVEL_RANK.get(dec.level, 0), dec.fault != 'none', dec.confidence)
+
+    name, dec = max(result.final.items(), key=rank)
+    last = result.last_diagnosis[name].to_json_dict()
+    channels = {}
+    for b, diag in result.last_diagnosis.items():
+        d = result.final[b]
+        for ch, entry in diag.to_json_dict()['channels'].items():
+            channels[ch] = dict(entry, bearing=b, preset=info.bearings[b]['preset'],
+                                decision={'level': d.level, 'fault': d.fault,
+                                          'message': d.message})
+    verdict = dict(last)
+    verdict.update({
+        'fault': dec.fault,
+        'frequency_hz': dec.frequency_hz,
+        'confidence': dec.confidence,
+        'shaft_hz': info.shaft_hz,
+        'band_hz': list(dec.band_hz),
+        'severity': dict(last['severity'], bearing=name),
+        'sensor_status': dec.sensor_status,
+        'channels': channels,
+    })
+    if last['fault'] != dec.fault:
+        # The last window's lines are evidence only for the fault it shows.
+        verdict['evidence'] = []
+    return _json_ready(verdict), result
+
+
+def _json_ready(obj):
+    if isinstance(obj, dict):
+        return {str(k): _json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_ready(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def _print_bag(verdict: dict, result, path: str) -> None:
+    c = result.counters
+    print(f'{path}: {c.windows} window(s) through the node chain, {c.lost_blocks} lost '
+          f'block(s), shaft {verdict["shaft_hz"]:.3f} Hz')
+    for b, d in result.final.items():
+        print(f'  bearing {b}: {d.level}, {d.message}')
+    freq = verdict['frequency_hz']
+    print(f'result: {verdict["fault"]}' + (f' at {freq:.2f} Hz' if freq else '')
+          + f', confidence {verdict["confidence"]:.2f}')
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``bearing-monitor analyze``; 0 on success (bad input raises InputError)."""
+    if is_bag(args.path):
+        if args.fs is not None:
+            msg = '--fs does not apply to a bag: every block carries its sample rate'
+            raise InputError(msg)
+        verdict, result = analyze_bag(args.path, rpm=args.rpm, bearing=args.bearing,
+                                      channel=args.channel)
+        if args.report:
+            rec = load_recording(args.path, rpm=args.rpm, bearing=args.bearing,
+                                 channel=args.channel)
+            _, analysis, per = analyze_recording(rec)
+            _write_report(pathlib.Path(args.report), rec, analysis, per)
+        if args.json:
+            print(json.dumps(verdict))
+        else:
+            _print_bag(verdict, result, args.path)
+        return 0
     rec = load_recording(args.path, fs_hz=args.fs, rpm=args.rpm, bearing=args.bearing,
                          channel=args.channel)
     best, analysis, per = analyze_recording(rec)

@@ -154,7 +154,11 @@ def run(args: argparse.Namespace) -> int:
                 while not stop['flag']:
                     now = time.monotonic()
                     if clock_pub is not None and now >= next_clock:
-                        publish_clock(first + int((now - start) * args.rate * 1e9))
+                        # Bag time runs with the wall clock but never past the
+                        # next message, so /clock stays monotonic and inside
+                        # the bag even when a wake-up comes late.
+                        publish_clock(min(first + int((now - start) * args.rate * 1e9),
+                                          m.log_time_ns))
                         next_clock = now + 1.0 / args.clock_hz
                     if now >= due:
                         break

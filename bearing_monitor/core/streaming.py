@@ -868,10 +868,13 @@ class StreamResult:
         ``{bearing: [BearingDecision per window]}``.
     counters : StreamCounters
         Blocks, windows, lost and out-of-order blocks.
+    last_diagnosis : dict
+        ``{bearing: Diagnosis}`` of the last window (its evidence and channels).
     """
 
     decisions: dict[str, list[BearingDecision]] = field(default_factory=dict)
     counters: StreamCounters = field(default_factory=StreamCounters)
+    last_diagnosis: dict[str, Any] = field(default_factory=dict)
 
     @property
     def final(self) -> dict[str, BearingDecision]:
@@ -919,4 +922,5 @@ def run_stream(blocks: Iterable[AccelBlock], rig: RigInfo | Mapping[str, Any], *
                 result.decisions[bearing].append(track.update(
                     bearing, bw.diagnosis, expected=bw.expected, note=bw.note,
                     window_seq=window.window_seq, stamp_ns=window.stamp_ns))
+                result.last_diagnosis[bearing] = bw.diagnosis
     return result
