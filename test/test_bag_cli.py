@@ -511,7 +511,8 @@ def test_play_loop_and_clock(ros_domain: int) -> None:
     assert seqs[:40] == list(range(40)) and seqs[40:80] == list(range(40))
     # /clock carries bag time (40 Hz and at each message), within the bag's span.
     assert len(clocks) > 40
-    assert all(first <= c <= last for c in clocks), [(c - first) / 1e9 for c in clocks if not first <= c <= last][:10]
+    outside = [(c - first) / 1e9 for c in clocks if not first <= c <= last]
+    assert not outside, outside[:10]
 
 
 def test_import_text_record_with_options(shared_data: pathlib.Path,

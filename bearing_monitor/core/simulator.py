@@ -169,7 +169,8 @@ class SimulatorConfig:
                     raise ConfigError(msg)
         nonneg = ('radial_clearance_m', 'front_defect_length_m', 'front_defect_depth_m',
                   'rear_defect_length_m', 'rear_defect_depth_m', 'slip_percent',
-                  'noise_std_m_s2', 'roughness_force_n', 'slip_fluctuation_percent', 'ball_jitter', 'preroll_s')
+                  'noise_std_m_s2', 'roughness_force_n', 'slip_fluctuation_percent',
+                  'ball_jitter', 'preroll_s')
         for name in nonneg:
             if getattr(self, name) < 0:
                 msg = f'{name} must be >= 0 (got {getattr(self, name)!r})'
