@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
 import time
 
+from bearing_monitor.commands._signals import stop_on_signals
 from bearing_monitor.errors import ConfigError, InputError
 
 
@@ -98,13 +98,7 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.duration import Duration
     from rclpy.signals import SignalHandlerOptions
 
-    stop = {'flag': False}
-
-    def _stop(signum, frame) -> None:  # noqa: ARG001 (signal handler signature)
-        stop['flag'] = True
-
-    signal.signal(signal.SIGINT, _stop)
-    signal.signal(signal.SIGTERM, _stop)
+    stop = stop_on_signals()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('bearing_monitor_player')
     publishers = {}

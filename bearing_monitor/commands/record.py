@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import signal
 import sys
 import time
 
+from bearing_monitor.commands._signals import stop_on_signals
 from bearing_monitor.errors import ConfigError, InputError
 
 #: Topics recorded when --topics is not given: the node set's topic contract.
@@ -107,13 +107,7 @@ def run(args: argparse.Namespace) -> int:
     writer = BagWriter(args.out, compression=args.compression,
                        split_duration_s=args.split_duration,
                        flush_interval_s=args.flush_interval)
-    stop = {'flag': False}
-
-    def _stop(signum, frame) -> None:  # noqa: ARG001 (signal handler signature)
-        stop['flag'] = True
-
-    signal.signal(signal.SIGINT, _stop)
-    signal.signal(signal.SIGTERM, _stop)
+    stop = stop_on_signals()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('bearing_monitor_recorder')
     subscriptions: dict[str, object] = {}
