@@ -10,9 +10,9 @@ diagnosis_node:
     harmonics: 3
     line_ratio: 3.0
     detect_score: 4.0
-    # raw_spectrum: the paper model's defect shows as BPFO lines in the raw spectrum
-    # (paper Fig. 9), so the simulated paper rig needs it (bearing-monitor demo --model paper
-    # sets it); off for real machines, where raw lines are not specific to bearings.
+    # raw_spectrum: also score raw-spectrum lines. Off for real machines, where raw lines
+    # are not specific to bearings; a stream whose /bearing/rig says signature 'spectrum'
+    # (the simulator's paper model, paper Fig. 9) turns it on by itself.
     raw_spectrum: false
     raw_max_hz: 500.0
     # fallback rig until /bearing/rig arrives

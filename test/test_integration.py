@@ -178,10 +178,10 @@ def _start_chain(probe: Probe, procs: Procs, *sim_params: str,
 @pytest.mark.parametrize('model', ['contact', 'paper'])
 def test_outer_race_detected_within_10_s(rig, model: str) -> None:
     probe, procs = rig
-    # paper mode: the defect shows as BPFO lines in the raw spectrum (paper Fig. 9)
-    raw = ('raw_spectrum:=true',) if model == 'paper' else ()
+    # Default node parameters in both models: in paper mode the simulator's rig
+    # says the fault shows as raw-spectrum lines (paper Fig. 9).
     launched = time.monotonic()
-    _start_chain(probe, procs, f'model:={model}', 'front_defect:=outer_race', diagnosis=raw)
+    _start_chain(probe, procs, f'model:={model}', 'front_defect:=outer_race')
     found = probe.spin_until(lambda: probe.first('front', {'WARN', 'ERROR'}) is not None
                              and probe.truth is not None and probe.faults, 60.0)
     assert found, f'no front WARN/ERROR; statuses {probe.statuses[-4:]}\n' + \

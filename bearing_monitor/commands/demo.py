@@ -76,9 +76,9 @@ def run(args: argparse.Namespace) -> int:
             Parameter('seed', value=int(args.seed)),
             Parameter('speedup', value=float(args.speedup)),
             Parameter('wait_for_subscribers', value=1)])  # the envelope node
-        # paper mode: the defect shows as BPFO lines in the raw spectrum (paper Fig. 9)
-        diag_params = [Parameter('raw_spectrum', value=args.model == 'paper')]
-        nodes += [sim, EnvelopeNode(), DiagnosisNode(parameter_overrides=diag_params)]
+        # In paper mode the rig says signature 'spectrum' (BPFO lines in the raw
+        # spectrum, paper Fig. 9) and the diagnosis scores the raw spectrum itself.
+        nodes += [sim, EnvelopeNode(), DiagnosisNode()]
         probe = rclpy.create_node('bearing_monitor_demo')
         nodes.append(probe)
         for node in nodes:

@@ -157,6 +157,12 @@ class RigInfo:
         ``'m/s^2'`` or ``'g'``.
     source : str
         Where the data come from (``'simulator'``, a file path ...).
+    signature : str
+        How a bearing fault shows in this stream: ``'envelope'`` (impacts
+        ringing a structural resonance: real machines, the contact model) or
+        ``'spectrum'`` (lines in the raw spectrum: the paper's rigid-rotor
+        model, which has no resonance to demodulate, paper Fig. 9). With
+        ``'spectrum'`` the diagnosis also scores the raw spectrum.
 
     Raises
     ------
@@ -171,9 +177,14 @@ class RigInfo:
     channels: tuple[str, ...] = ()
     units: str = 'm/s^2'
     source: str = ''
+    signature: str = 'envelope'
 
     def __post_init__(self) -> None:
         from bearing_monitor.core.bearing import bearing_preset
+
+        if self.signature not in ('envelope', 'spectrum'):
+            msg = f"rig signature must be 'envelope' or 'spectrum' (got {self.signature!r})"
+            raise InputError(msg)
 
         if not isinstance(self.bearings, Mapping) or not self.bearings:
             msg = f'rig bearings must be a non-empty mapping (got {self.bearings!r})'
@@ -226,11 +237,16 @@ class RigInfo:
         return cls(bearings=d['bearings'], shaft_hz=d.get('shaft_hz'),
                    sample_rate_hz=d.get('sample_rate_hz'),
                    channels=tuple(d.get('channels') or ()), units=str(d.get('units', 'm/s^2')),
-                   source=str(d.get('source', '')))
+                   source=str(d.get('source', '')),
+                   signature=str(d.get('signature', 'envelope')))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form, the ``/bearing/rig`` payload."""
-        return {
+        """JSON-ready form, the ``/bearing/rig`` payload.
+
+        ``signature`` is written only when it is not the default ``'envelope'``,
+        so rig payloads (and bags) of envelope streams keep their earlier form.
+        """
+        out = {
             'shaft_hz': self.shaft_hz,
             'sample_rate_hz': self.sample_rate_hz,
             'channels': list(self.channels),
@@ -239,6 +255,9 @@ class RigInfo:
                          for k, v in self.bearings.items()},
             'source': self.source,
         }
+        if self.signature != 'envelope':
+            out['signature'] = self.signature
+        return out
 
 
 # ------------------------------------------------------------------ windows
@@ -844,6 +863,8 @@ def diagnose_window(analysis: Any, rig: RigInfo, *, config: Any = None,
         msg = f'transmission_ratio must be in (0, 1] (got {transmission_ratio!r})'
         raise ConfigError(msg)
     cfg = config if config is not None else DiagnosisConfig()
+    if rig.signature == 'spectrum' and not cfg.raw_spectrum:
+        cfg = replace(cfg, raw_spectrum=True)
     by_name = {ch.name: ch for ch in analysis.channels}
     out = {}
     strength = {}

@@ -209,7 +209,10 @@ class SimulatorNode(Node):
                       for name, chans in self._sim.channel_bearings.items()},
             shaft_hz=float(cfg.shaft_speed_hz), sample_rate_hz=self._fs,
             channels=tuple(self._sim.channel_names), units='m/s^2',
-            source=f'simulator ({cfg.model} model)')
+            source=f'simulator ({cfg.model} model)',
+            # The paper model is the shaft's rigid-body response: its defect shows
+            # as BPFO lines in the raw spectrum, not as a modulated resonance.
+            signature='spectrum' if cfg.model == 'paper' else 'envelope')
 
     def _publish_info(self) -> None:
         self._rig_pub.publish(msgs.rig_to_msg(self.rig()))
