@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -90,3 +91,14 @@ def test_bad_block_size():
     with pytest.raises(ValueError, match=r'n_samples must be an integer >= 0 \(got -5\)'):
         sim.generate(-5)
     assert sim.generate(0).shape == (4, 0)
+
+
+@pytest.mark.parametrize('kwargs, words', [
+    ({'radial_clearance_m': 1.0}, 'radial_clearance_m must be <='),
+    ({'radial_load_n': 1e9}, 'radial_load_n must be <= 100000.0'),
+    ({'preroll_s': 1e6}, 'preroll_s must be <= 10.0'),
+    ({'shaft_speed_hz': 2e3, 'sample_rate_hz': 1e5}, 'shaft_speed_hz must be <= 1000.0'),
+])
+def test_config_rejects_values_outside_the_model(kwargs, words) -> None:
+    with pytest.raises(ValueError, match=re.escape(words)):
+        SimulatorConfig(**kwargs)

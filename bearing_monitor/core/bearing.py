@@ -170,7 +170,8 @@ class BearingGeometry:
                    f'{self.inner_raceway_diameter_m!r}, pitch {dp!r}, outer '
                    f'{self.outer_raceway_diameter_m!r})')
             raise ValueError(msg)
-        if not math.isfinite(self.mass_kg) or self.mass_kg < 0:
+        if isinstance(self.mass_kg, bool) or not isinstance(self.mass_kg, (int, float)) \
+                or not math.isfinite(self.mass_kg) or self.mass_kg < 0:
             msg = f'mass_kg must be finite and >= 0 (got {self.mass_kg!r})'
             raise ValueError(msg)
 

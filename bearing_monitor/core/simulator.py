@@ -215,6 +215,20 @@ class SimulatorConfig:
                    f'{self.resonance_hz!r} needs sample_rate_hz >= {2.5 * self.resonance_hz!r} '
                    f'(got {self.sample_rate_hz!r})')
             raise ConfigError(msg)
+        # Upper bounds where larger values leave the model's validity (or would
+        # run for hours): a clearance beyond the ball, a load far beyond the
+        # static capacity of these bearings (~1e4 N) that flattens the contacts.
+        upper = {
+            'radial_clearance_m': (0.1 * geometry.ball_diameter_m, 'a tenth of the ball diameter'),
+            'radial_load_n': (1.0e5, '100 kN'),
+            'shaft_speed_hz': (1000.0, '60 000 rpm'),
+            'sample_rate_hz': (1.0e6, '1 MHz'),
+            'preroll_s': (10.0, '10 s'),
+        }
+        for name, (limit, words) in upper.items():
+            if getattr(self, name) > limit:
+                msg = f'{name} must be <= {limit!r} ({words}) (got {getattr(self, name)!r})'
+                raise ConfigError(msg)
         for side in ('front', 'rear'):
             kind = getattr(self, f'{side}_defect')
             if kind not in DEFECT_KINDS:

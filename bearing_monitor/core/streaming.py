@@ -614,6 +614,9 @@ class HysteresisTracker:
         else:
             level = 'OK'
             message = f'no fault ({zone_txt})'
+            if t.pending != 'none' and t.streak:
+                message += (f'; {t.pending.replace("_", " ")} seen in {t.streak} of '
+                            f'{cfg.declare_windows} windows')
         if sensor != 'ok':
             level = 'ERROR' if level == 'ERROR' else 'WARN'
             message += f'; sensor status {sensor}'
@@ -622,7 +625,11 @@ class HysteresisTracker:
         band = tuple(float(b) for b in diagnosis.band_hz)
         return BearingDecision(bearing=bearing, level=level, fault=t.declared,
                                frequency_hz=t.frequency_hz, expected_hz=exp_hz,
-                               confidence=t.confidence if t.declared != 'none' else conf,
+                               # For 'none' the confidence is that of the window's own
+                               # abstention; a fault not yet declared is no confidence
+                               # in 'none'.
+                               confidence=(t.confidence if t.declared != 'none'
+                                           else conf if diagnosis.fault == 'none' else 0.0),
                                candidate=shows, streak=t.streak, iso_zone=zone,
                                velocity_rms_mm_s=vel, band_hz=band, sensor_status=sensor,
                                message=message, window_seq=window_seq, stamp_ns=stamp_ns)
