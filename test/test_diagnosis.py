@@ -259,3 +259,15 @@ def test_cage_lines_alone_at_one_hz_bins_are_not_a_call():
     d = diagnose(WindowAnalysis((lines_channel(lines),)), bearing=G, shaft_hz=SHAFT)
     assert d.fault == 'none' and d.confidence < 0.01
     assert d.channels['s1']['scores']['cage'] == 0.0
+
+
+@pytest.mark.parametrize('build, words', [
+    (lambda: AnalysisConfig(prewhiten='no'), "prewhiten must be True or False (got 'no')"),
+    (lambda: DiagnosisConfig(raw_spectrum=1), 'raw_spectrum must be True or False (got 1)'),
+    (lambda: DiagnosisConfig(mask_shaft='yes'), "mask_shaft must be True or False (got 'yes')"),
+])
+def test_switches_must_be_booleans(build, words) -> None:
+    # 'no' is a truthy string: taken as given it would leave pre-whitening on.
+    with pytest.raises(ValueError) as err:
+        build()
+    assert str(err.value) == words

@@ -63,6 +63,15 @@ def _positive(name: str, value: Any, *, allow_zero: bool = False) -> None:
         raise ValueError(msg)
 
 
+def _check_bools(config: Any, names: Sequence[str]) -> None:
+    # A string such as 'no' is truthy: refuse anything but a real boolean.
+    for name in names:
+        value = getattr(config, name)
+        if not isinstance(value, (bool, np.bool_)):
+            msg = f'{name} must be True or False (got {value!r})'
+            raise ValueError(msg)
+
+
 @dataclass(frozen=True)
 class AnalysisConfig:
     """Options of :func:`analyze_window`.
@@ -119,6 +128,7 @@ class AnalysisConfig:
     sensor: SensorCheckConfig = field(default_factory=SensorCheckConfig)
 
     def __post_init__(self) -> None:
+        _check_bools(self, ('prewhiten',))
         if self.band_selection not in BAND_SELECTIONS:
             msg = f'band_selection must be one of {BAND_SELECTIONS} (got {self.band_selection!r})'
             raise ValueError(msg)
@@ -422,6 +432,7 @@ class DiagnosisConfig:
     ambiguity_margin: float = 0.5
 
     def __post_init__(self) -> None:
+        _check_bools(self, ('raw_spectrum', 'mask_shaft'))
         for name in ('harmonics', 'min_lines'):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
