@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import pathlib
 import re
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -133,7 +134,11 @@ def _load_text(path: pathlib.Path, channel: str | None) -> tuple[npt.NDArray[np.
     except ValueError:
         skip, names = 1, cells
     try:
-        arr = np.loadtxt(path, delimiter=delimiter, skiprows=skip, ndmin=2, dtype=np.float64)
+        with warnings.catch_warnings():
+            # An empty or header-only file: numpy warns, the InputError below says it.
+            warnings.simplefilter('ignore')
+            arr = np.loadtxt(path, delimiter=delimiter, skiprows=skip, ndmin=2,
+                             dtype=np.float64)
     except ValueError as exc:
         msg = f'{path}: not numeric delimited text ({exc})'
         raise InputError(msg) from None
@@ -211,6 +216,9 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
     p = pathlib.Path(path)
     fs_hz = _positive_or_none('--fs', fs_hz)
     rpm = _positive_or_none('--rpm', rpm)
+    if rpm is not None and rpm > 100000.0:
+        msg = f'--rpm must be at most 100000 rev/min (got {rpm:g})'
+        raise InputError(msg)
     if bearing is not None:
         try:
             preset = bearing_preset(bearing).name

@@ -168,3 +168,50 @@ def test_bag_directory_is_read_through_the_bag_reader(capsys, tmp_path, signal):
     (tmp_path / 'empty').mkdir()
     code, out, err = run(capsys, tmp_path / 'empty', '--rpm', 1500)
     assert code == 2 and 'is not a bag' in err
+
+
+@pytest.mark.parametrize('kind', ['nan', 'zeros', 'short'])
+def test_report_of_a_rejected_channel_is_still_written(capsys, tmp_path, kind):
+    x = np.random.default_rng(3).standard_normal(24000)
+    if kind == 'nan':
+        x[100] = np.nan
+    elif kind == 'zeros':
+        x[:] = 0.0
+    else:
+        x = x[:100]
+    p = tmp_path / 'bad.npy'
+    np.save(p, x)
+    out = tmp_path / 'R'
+    obj = run_json(capsys, p, '--fs', 12000, '--rpm', 1797, '--bearing', '6205',
+                   '--report', out)
+    assert obj['sensor_status'] != 'ok' and obj['fault'] == 'none'
+    for name in ('signal', 'spectrum', 'kurtogram', 'envelope_spectrum'):
+        assert (out / f'{name}.png').stat().st_size > 1000
+
+
+@pytest.mark.parametrize('name,text', [('empty.csv', ''), ('header.csv', 'a,b\n')])
+def test_empty_text_file_gives_one_line_and_no_warning(capsys, tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    code, out, err = run(capsys, p, '--fs', 1000)
+    assert code == 2 and err.count('\n') == 1 and 'no samples' in err
+    assert 'Warning' not in err
+
+
+def test_sample_rate_that_cannot_resolve_the_fault_lines_is_rejected(capsys, tmp_path):
+    p = tmp_path / 'x.npy'
+    np.save(p, np.random.default_rng(4).standard_normal(24000))
+    code, _, err = run(capsys, p, '--fs', 100, '--rpm', 1797, '--bearing', '6205')
+    # 6205 at 1797 rpm: BPFI 162.2 Hz, so fs must exceed 2 * 3 * 162.2 = 973 Hz.
+    assert code == 2 and err.count('\n') == 1
+    assert '100 Hz' in err and '1797 rpm' in err and '973 Hz' in err
+    code, _, _ = run(capsys, p, '--fs', 1000, '--rpm', 1797, '--bearing', '6205')
+    assert code == 0
+
+
+@pytest.mark.parametrize('rpm', ['1e9', '100001', '0', '-5'])
+def test_rpm_outside_a_sane_range_is_rejected(capsys, tmp_path, rpm):
+    p = tmp_path / 'x.npy'
+    np.save(p, np.random.default_rng(4).standard_normal(24000))
+    code, _, err = run(capsys, p, '--fs', 12000, '--rpm', rpm, '--bearing', '6205')
+    assert code == 2 and '--rpm' in err and err.count('\n') == 1

@@ -49,6 +49,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='write PNGs (signal, spectrum, kurtogram, envelope spectrum)')
 
 
+#: Highest shaft speed accepted, rev/min.
+MAX_RPM = 100000.0
+#: The Nyquist frequency must exceed this many times the highest fault frequency.
+NYQUIST_MARGIN = 3.0
+
+
+def _check_resolvable(rec: Recording, geom) -> None:
+    """Raise InputError when ``rec.fs_hz`` cannot resolve ``geom``'s fault frequencies.
+
+    The envelope spectrum must show a fault line and its harmonics, so fs/2
+    has to be above ``NYQUIST_MARGIN`` times the highest of BPFO, BPFI and
+    2xBSF at the recording's shaft speed.
+    """
+    ff = geom.frequencies(rec.shaft_hz)
+    top = max(ff.bpfo_hz, ff.bpfi_hz, ff.two_bsf_hz)
+    need = 2.0 * NYQUIST_MARGIN * top
+    if rec.fs_hz <= need:
+        msg = (f'{rec.source}: sample rate {rec.fs_hz:g} Hz cannot resolve bearing '
+               f'{geom.name} at {rec.shaft_hz * 60.0:g} rpm (highest fault frequency '
+               f'{top:.1f} Hz; need fs > {need:.0f} Hz, i.e. fs/2 above '
+               f'{NYQUIST_MARGIN:g}x it): check --fs and --rpm')
+        raise InputError(msg)
+
+
 def _subset(analysis: WindowAnalysis, names: list[str]) -> WindowAnalysis:
     return WindowAnalysis(channels=tuple(c for c in analysis.channels if c.name in names))
 
@@ -75,6 +99,10 @@ def analyze_recording(rec: Recording, *, config: AnalysisConfig = AnalysisConfig
     if rec.shaft_hz is None:
         msg = f'{rec.source}: missing shaft speed (the file has none): pass --rpm RPM'
         raise InputError(msg)
+    if not 0 < rec.shaft_hz * 60.0 <= MAX_RPM:
+        msg = (f'{rec.source}: shaft speed {rec.shaft_hz * 60.0:g} rpm is outside '
+               f'(0, {MAX_RPM:g}] rpm: pass a real --rpm RPM')
+        raise InputError(msg)
     groups = rec.bearings or {'bearing': {'preset': None, 'channels': list(rec.channel_names)}}
     geoms = {}
     for name, spec in groups.items():
@@ -86,6 +114,7 @@ def analyze_recording(rec: Recording, *, config: AnalysisConfig = AnalysisConfig
             geoms[name] = bearing_preset(spec['preset'])
         except ValueError as exc:
             raise InputError(str(exc)) from None
+        _check_resolvable(rec, geoms[name])
     analysis = analyze_window(rec.data, fs_hz=rec.fs_hz, channel_names=rec.channel_names,
                               config=config, units=rec.units)
     per: dict[str, Diagnosis] = {}
@@ -152,6 +181,9 @@ def _write_report(out: pathlib.Path, rec: Recording, analysis: WindowAnalysis,
 
     fig, axes, path = figure('spectrum.png')
     for ax, ch in zip(axes, chans):
+        if ch.spectrum.size == 0:
+            _rejected(ax, ch, 'spectrum')
+            continue
         f = np.arange(ch.spectrum.size) * ch.spectrum_df_hz
         ax.semilogy(f, np.maximum(ch.spectrum, 1e-12), lw=0.5)
         ax.set_ylabel(f'{ch.name} [{rec.units}]')
@@ -165,8 +197,7 @@ def _write_report(out: pathlib.Path, rec: Recording, analysis: WindowAnalysis,
     for ax, ch in zip(axes, chans):
         kg = ch.kurtogram
         if kg is None:
-            ax.text(0.5, 0.5, f'{ch.name}: no kurtogram ({ch.sensor_status})',
-                    ha='center', transform=ax.transAxes)
+            _rejected(ax, ch, 'kurtogram')
             continue
         grid = kg.negentropy if kg.criterion == 'negentropy' and kg.negentropy else kg.kurtosis
         img = _grid_image(grid)
@@ -190,6 +221,9 @@ def _write_report(out: pathlib.Path, rec: Recording, analysis: WindowAnalysis,
     colours = {'outer_race': 'tab:red', 'inner_race': 'tab:green', 'ball': 'tab:purple',
                'cage': 'tab:orange'}
     for ax, ch in zip(axes, chans):
+        if ch.envelope_spectrum.size == 0:
+            _rejected(ax, ch, 'envelope spectrum')
+            continue
         f = np.arange(ch.envelope_spectrum.size) * ch.envelope_df_hz
         ax.plot(f, ch.envelope_spectrum, lw=0.6, color='k')
         geom = preset_of.get(ch.name)
@@ -208,6 +242,16 @@ def _write_report(out: pathlib.Path, rec: Recording, analysis: WindowAnalysis,
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return paths
+
+
+def _rejected(ax, ch, what: str) -> None:
+    """Say on ``ax`` that channel ``ch`` has no ``what`` because its sensor check failed."""
+    why = f'sensor {ch.sensor_status}' + (f': {ch.sensor_detail}' if ch.sensor_detail else '')
+    ax.text(0.5, 0.5, f'{ch.name}: no {what}, channel rejected\n({why})', ha='center',
+            va='center', transform=ax.transAxes, fontsize=9, wrap=True)
+    ax.set_ylabel(ch.name)
+    ax.set_xticks([])
+    ax.set_yticks([])
 
 
 def _grid_image(grid: tuple[np.ndarray, ...]) -> np.ndarray:
@@ -270,8 +314,8 @@ def analyze_bag(path: str | pathlib.Path, *, rpm: float | None = None,
     stream = read_stream(path)
     rig = stream.rig.to_dict()
     if rpm is not None:
-        if not math.isfinite(rpm) or rpm <= 0:
-            msg = f'--rpm must be a finite speed > 0 (got {rpm!r})'
+        if not math.isfinite(rpm) or not 0 < rpm <= MAX_RPM:
+            msg = f'--rpm must be a finite speed in (0, {MAX_RPM:g}] rev/min (got {rpm!r})'
             raise InputError(msg)
         rig['shaft_hz'] = rpm / 60.0
     if bearing is not None:
