@@ -215,3 +215,11 @@ def test_rpm_outside_a_sane_range_is_rejected(capsys, tmp_path, rpm):
     np.save(p, np.random.default_rng(4).standard_normal(24000))
     code, _, err = run(capsys, p, '--fs', 12000, '--rpm', rpm, '--bearing', '6205')
     assert code == 2 and '--rpm' in err and err.count('\n') == 1
+
+
+@pytest.mark.parametrize('duration', ['1e6', '60.5', 'inf', '0.1'])
+def test_paper_duration_is_bounded(capsys, tmp_path, duration):
+    code = cli.main(['paper', '--out', str(tmp_path / 'p'), '--duration-s', duration])
+    err = capsys.readouterr().err
+    assert code == 2 and '--duration-s must be in [0.5, 60] s' in err
+    assert err.count('\n') == 1

@@ -33,12 +33,17 @@ PAPER_R2 = {
 ENVELOPE_BAND_HZ = (2000.0, 4500.0)
 
 
+#: Longest simulated response, s (the responses are held in memory).
+MAX_DURATION_S = 60.0
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``bearing-monitor paper``."""
     parser.add_argument('--out', required=True, type=pathlib.Path,
                         help='output directory (created if missing)')
     parser.add_argument('--duration-s', type=float, default=2.0,
-                        help='simulated duration of each response, s (default 2.0, >= 0.5)')
+                        help='simulated duration of each response, s (default 2.0, 0.5 to '
+                             f'{MAX_DURATION_S:g})')
     parser.add_argument('--seed', type=int, default=0, help='noise seed of the contact run')
 
 
@@ -66,8 +71,9 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         msg = f'--out {str(out)!r} exists and is not a directory'
         raise InputError(msg)
-    if not math.isfinite(args.duration_s) or args.duration_s < 0.5:
-        msg = f'--duration-s must be finite and >= 0.5 (got {args.duration_s!r})'
+    if not math.isfinite(args.duration_s) or not 0.5 <= args.duration_s <= MAX_DURATION_S:
+        msg = (f'--duration-s must be in [0.5, {MAX_DURATION_S:g}] s '
+               f'(got {args.duration_s!r})')
         raise InputError(msg)
     out.mkdir(parents=True, exist_ok=True)
 
