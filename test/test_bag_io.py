@@ -490,3 +490,42 @@ def test_reads_a_bag_written_by_rosbags(bag: pathlib.Path, tmp_path: pathlib.Pat
     for a, b in zip(ours.blocks, theirs.blocks):
         np.testing.assert_array_equal(a.data, b.data)
     assert theirs.rig == ours.rig and theirs.truth == ours.truth
+
+
+def _listing(d: pathlib.Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
+
+
+@pytest.mark.parametrize('damage', ['zeros', 'no_mcap'])
+def test_repair_with_nothing_recoverable_fails_and_keeps_the_originals(
+        bag: pathlib.Path, tmp_path: pathlib.Path, damage: str) -> None:
+    d = _copy(bag, tmp_path, 'lost')
+    f = d / 'run_0.mcap'
+    if damage == 'zeros':
+        with open(f, 'r+b') as fh:
+            fh.write(b'\0' * 40)               # magic and the Header record
+        where = r'lost/run_0.mcap'
+    else:
+        f.unlink()
+        where = r'no \.mcap file'
+    before = _listing(d)
+    with pytest.raises(InputError, match=rf'lost: nothing recoverable, no intact message .*'
+                                         rf'{where}.*left untouched'):
+        repair_bag(d)
+    assert _listing(d) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['lost', 'run']
+
+
+def test_repair_reads_the_records_past_overwritten_magic_bytes(
+        bag: pathlib.Path, tmp_path: pathlib.Path) -> None:
+    d = _copy(bag, tmp_path, 'magic')
+    with open(d / 'run_0.mcap', 'r+b') as fh:
+        fh.write(b'XXXXXXXX')
+    with pytest.raises(InputError, match='bad magic bytes'):
+        read_stream(d)
+    report = repair_bag(d)
+    assert report.repaired and report.recovered_messages == 60
+    assert report.counts == {'/bearing/rig': 5, '/bearing/truth': 5, '/bearing/accel': 50}
+    assert 'magic/run_0.mcap: not an MCAP file (bad magic bytes)' in report.problems[0]
+    assert [b.seq for b in read_stream(d).blocks] == list(range(50))
+    assert not (tmp_path / 'magic.magic-tmp').exists()

@@ -16,9 +16,12 @@ import pathlib
 import shutil
 from dataclasses import dataclass
 
-from bearing_monitor.bag.reader import open_bag
+from bearing_monitor.bag.reader import _MCAP_MAGIC, open_bag
 from bearing_monitor.bag.writer import BagWriter, type_definition
 from bearing_monitor.errors import InputError
+
+
+_HEADER_OPCODE = 0x01  # MCAP Header record
 
 
 @dataclass(frozen=True)
@@ -52,15 +55,57 @@ def repair_bag(path: str | os.PathLike, *, backup: bool = True) -> RepairReport:
     Raises
     ------
     InputError
-        Not a bag folder, nothing recoverable (no intact message and no topic
-        definition), or the backup folder exists already.
+        Not a bag folder, nothing recoverable (no intact message, or no topic
+        definition; the files are then left as they are), or the backup folder
+        exists already.
     """
-    bag = open_bag(path)
-    bag.scan()
     folder = pathlib.Path(path)
+    bag = open_bag(path)
     if not folder.is_dir():
         msg = f'{folder}: bag repair works on a bag folder (got a file)'
         raise InputError(msg)
+    scratch = folder.with_name(folder.name + '.magic-tmp')
+    try:
+        return _repair(bag, folder, scratch, backup)
+    finally:
+        if scratch.exists():
+            shutil.rmtree(scratch)
+
+
+def _restore_magic(bag, scratch: pathlib.Path) -> dict[pathlib.Path, pathlib.Path]:
+    """Point ``bag.files`` whose magic bytes are overwritten to copies with them restored.
+
+    Only a file whose next byte is the Header record's opcode (0x01) is
+    patched: its records can then be read as they were written. Returns
+    ``{copy: original}``.
+    """
+    patched = {}
+    for i, f in enumerate(bag.files):
+        try:
+            with open(f, 'rb') as fh:
+                head = fh.read(len(_MCAP_MAGIC) + 1)
+        except OSError:
+            continue
+        if len(head) <= len(_MCAP_MAGIC) or head[:len(_MCAP_MAGIC)] == _MCAP_MAGIC or \
+                head[len(_MCAP_MAGIC)] != _HEADER_OPCODE:
+            continue
+        scratch.mkdir(exist_ok=True)
+        copy = scratch / f.name
+        shutil.copyfile(f, copy)
+        with open(copy, 'r+b') as fh:
+            fh.write(_MCAP_MAGIC)
+        patched[copy] = f
+        bag.files[i] = copy
+    return patched
+
+
+def _repair(bag, folder: pathlib.Path, scratch: pathlib.Path, backup: bool) -> RepairReport:
+    patched = _restore_magic(bag, scratch)
+    bag.scan()
+    for copy, f in patched.items():
+        bag.problems[:] = [p.replace(str(copy), str(f)) for p in bag.problems]
+        bag.problems.insert(0, f'{f}: not an MCAP file (bad magic bytes); the records '
+                               'after them were read')
     topics = bag.topics
     counts = {name: t.message_count for name, t in topics.items()}
     if not bag.problems:
@@ -68,6 +113,13 @@ def repair_bag(path: str | os.PathLike, *, backup: bool = True) -> RepairReport:
     if not any(t.msgtype for t in topics.values()):
         msg = (f'{folder}: nothing recoverable ({bag.problems[0]}); no topic definition '
                'survived')
+        raise InputError(msg)
+    if bag.message_count == 0:
+        # Rewriting would only replace the originals by an empty bag.
+        files = ', '.join(str(patched.get(f, f)) for f in bag.files)
+        where = f'in {files}' if files else '(no .mcap file)'
+        msg = (f'{folder}: nothing recoverable, no intact message {where} '
+               f'({"; ".join(bag.problems[:2])}); the bag was left untouched')
         raise InputError(msg)
     problems = tuple(bag.problems)
     tmp = folder.with_name(folder.name + '.repair-tmp')
