@@ -32,7 +32,10 @@ import numpy.typing as npt
 from bearing_monitor.core.bearing import bearing_preset
 from bearing_monitor.errors import InputError
 
-__all__ = ['Recording', 'load_recording', 'CWRU_FS_HZ']
+__all__ = ['Recording', 'load_recording', 'CWRU_FS_HZ', 'UNITS']
+
+#: Units a caller may declare for the samples (``--units``).
+UNITS = ('m/s^2', 'g')
 
 #: Sample rate of the CWRU 12 kHz drive-end data set, Hz.
 CWRU_FS_HZ = 12000.0
@@ -182,9 +185,39 @@ def _pick(data: npt.NDArray[np.float64], names: tuple[str, ...], channel: str | 
     return data[i:i + 1], (names[i],)
 
 
+_NPZ_META = ('fs_hz', 'shaft_hz', 'rpm', 'units', 'channel_names')
+
+
+def _npz_samples(path: pathlib.Path, arrays: dict[str, np.ndarray]
+                 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The sample array of an ``.npz`` and its other (metadata) entries.
+
+    ``data`` when present; else the one sample array; several 1-D sample
+    arrays of one length are stacked as channels named by their keys.
+    """
+    if 'data' in arrays:
+        return arrays['data'], {k: v for k, v in arrays.items() if k != 'data'}
+    samples = [k for k, v in arrays.items()
+               if k not in _NPZ_META and v.ndim >= 1 and v.size > 1]
+    if not samples:
+        msg = f'{path}: no sample array in the archive (keys {list(arrays)})'
+        raise InputError(msg)
+    meta = {k: v for k, v in arrays.items() if k not in samples}
+    if len(samples) == 1:
+        return arrays[samples[0]], meta
+    shapes = {k: arrays[k].shape for k in samples}
+    if len({s for s in shapes.values()}) != 1 or arrays[samples[0]].ndim != 1:
+        msg = (f'{path}: several sample arrays {shapes}; store one as "data" or 1-D '
+               'arrays of one length (one channel each)')
+        raise InputError(msg)
+    if 'channel_names' not in meta:
+        meta['channel_names'] = np.array(samples)
+    return np.vstack([arrays[k] for k in samples]), meta
+
+
 def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
                    rpm: float | None = None, bearing: str | None = None,
-                   channel: str | None = None) -> Recording:
+                   channel: str | None = None, units: str | None = None) -> Recording:
     """Read a recording file (or bag directory).
 
     Parameters
@@ -202,6 +235,9 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
     channel : str, optional
         ``DE`` / ``FE`` / ``BA`` for ``.mat``; a column index (or header
         name) for text; a name or index otherwise.
+    units : {'m/s^2', 'g'}, optional
+        Units of the samples, replacing the file's (needed for a ``.wav`` or
+        a bare array, whose units are otherwise ``'unknown'``).
 
     Returns
     -------
@@ -214,6 +250,9 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
         rate, unknown channel, bad numbers, unknown bearing preset.
     """
     p = pathlib.Path(path)
+    if units is not None and units not in UNITS:
+        msg = f'--units must be one of {", ".join(UNITS)} (got {units!r})'
+        raise InputError(msg)
     fs_hz = _positive_or_none('--fs', fs_hz)
     rpm = _positive_or_none('--rpm', rpm)
     if rpm is not None and rpm > 100000.0:
@@ -244,12 +283,12 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
                 {'bearing': {'preset': preset, 'channels': list(names)}}
         shaft = rpm / 60.0 if rpm else rec.shaft_hz
         return Recording(data=data, fs_hz=float(fs_hz or rec.fs_hz), channel_names=names,
-                         units=rec.units, shaft_hz=shaft, bearings=bearings, source=str(p))
+                         units=units or rec.units, shaft_hz=shaft, bearings=bearings, source=str(p))
     if not p.is_file():
         msg = f'{p}: no such file'
         raise InputError(msg)
     ext = p.suffix.lower()
-    units = 'g'
+    override, units = units, 'g'
     shaft: float | None = None
     bearings: dict[str, dict] = {}
     if ext == '.mat':
@@ -289,14 +328,8 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
             arr = loaded
         else:
             with loaded:
-                keys = list(loaded.keys())
-                key = 'data' if 'data' in keys else next(
-                    (k for k in keys if loaded[k].ndim >= 1 and loaded[k].size > 1), None)
-                if key is None:
-                    msg = f'{p}: no sample array in the archive (keys {keys})'
-                    raise InputError(msg)
-                arr = loaded[key]
-                meta = {k: loaded[k] for k in keys if k != key}
+                arrays = {k: loaded[k] for k in loaded.keys()}
+            arr, meta = _npz_samples(p, arrays)
         if not np.issubdtype(arr.dtype, np.number) or arr.ndim not in (1, 2):
             msg = f'{p}: need a 1-D or 2-D numeric array (got {arr.dtype} {arr.shape})'
             raise InputError(msg)
@@ -331,4 +364,4 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
     elif not bearings:
         bearings = {'bearing': {'preset': None, 'channels': list(names)}}
     return Recording(data=np.ascontiguousarray(data), fs_hz=float(fs), channel_names=names,
-                     units=units, shaft_hz=shaft, bearings=bearings, source=str(p))
+                     units=override or units, shaft_hz=shaft, bearings=bearings, source=str(p))

@@ -223,3 +223,38 @@ def test_paper_duration_is_bounded(capsys, tmp_path, duration):
     err = capsys.readouterr().err
     assert code == 2 and '--duration-s must be in [0.5, 60] s' in err
     assert err.count('\n') == 1
+
+
+def test_units_option_for_bare_arrays(capsys, tmp_path, signal):
+    p = tmp_path / 'bare.npy'
+    np.save(p, signal[0])
+    args = (p, '--fs', FS, '--rpm', 1500, '--bearing', '6206')
+    assert run_json(capsys, *args)['severity']['velocity_rms_mm_s'] is None
+    in_g = run_json(capsys, *args, '--units', 'g')['severity']['velocity_rms_mm_s']
+    in_si = run_json(capsys, *args, '--units', 'm/s^2')['severity']['velocity_rms_mm_s']
+    assert in_g == pytest.approx(in_si * 9.80665, rel=1e-9) and in_si > 0
+    code = cli.main(['import', str(p), str(tmp_path / 'b0'), '--fs', str(FS), '--rpm', '1500',
+                     '--bearing', '6206'])
+    err = capsys.readouterr().err
+    assert code == 2 and "units 'unknown'" in err and '--units' in err
+    assert cli.main(['import', str(p), str(tmp_path / 'b1'), '--fs', str(FS), '--rpm', '1500',
+                     '--bearing', '6206', '--units', 'g']) == 0
+    from bearing_monitor.bag.reader import read_recording
+    rec = read_recording(tmp_path / 'b1')
+    assert rec.units == 'm/s^2'
+    np.testing.assert_allclose(rec.data[0], signal[0] * 9.80665, rtol=1e-6)
+
+
+def test_npz_with_several_arrays(capsys, tmp_path, signal):
+    p = tmp_path / 'multi.npz'
+    np.savez(p, a=signal[1], b=signal[0], fs_hz=FS, rpm=1500.0, units='m/s^2')
+    rec = load_recording(p)
+    assert rec.channel_names == ('a', 'b')
+    np.testing.assert_array_equal(rec.data, signal[::-1])
+    obj = run_json(capsys, p, '--bearing', '6206', '--channel', 'b')
+    check_outer_race(obj)
+    assert list(obj['channels']) == ['b']
+    bad = tmp_path / 'bad.npz'
+    np.savez(bad, a=signal[0], b=signal[1][:100], fs_hz=FS)
+    code, _, err = run(capsys, bad, '--rpm', 1500, '--bearing', '6206')
+    assert code == 2 and "'a': (20000,), 'b': (100,)" in err and err.count('\n') == 1

@@ -28,7 +28,7 @@ from bearing_monitor.core.analysis import (AnalysisConfig, Diagnosis, WindowAnal
                                            analyze_window, diagnose)
 from bearing_monitor.core.bearing import PRESETS, bearing_preset
 from bearing_monitor.errors import InputError
-from bearing_monitor.recording import Recording, load_recording
+from bearing_monitor.recording import UNITS, Recording, load_recording
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -44,6 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f'bearing preset ({", ".join(PRESETS)}); overrides the file')
     parser.add_argument('--channel', default=None, metavar='NAME',
                         help='DE|FE|BA for .mat, a column index for text, a name otherwise')
+    parser.add_argument('--units', choices=UNITS, default=None,
+                        help="units of the samples, replacing the file's (a .wav or bare "
+                             'array has none: with it, ISO velocity is computed)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--report', default=None, metavar='DIR',
                         help='write PNGs (signal, spectrum, kurtogram, envelope spectrum)')
@@ -394,8 +397,9 @@ def _print_bag(verdict: dict, result, path: str) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``bearing-monitor analyze``; 0 on success (bad input raises InputError)."""
     if is_bag(args.path):
-        if args.fs is not None:
-            msg = '--fs does not apply to a bag: every block carries its sample rate'
+        if args.fs is not None or args.units is not None:
+            msg = ('--fs and --units do not apply to a bag: every block carries its sample '
+                   'rate, in m/s^2')
             raise InputError(msg)
         verdict, result = analyze_bag(args.path, rpm=args.rpm, bearing=args.bearing,
                                       channel=args.channel)
@@ -410,7 +414,7 @@ def run(args: argparse.Namespace) -> int:
             _print_bag(verdict, result, args.path)
         return 0
     rec = load_recording(args.path, fs_hz=args.fs, rpm=args.rpm, bearing=args.bearing,
-                         channel=args.channel)
+                         channel=args.channel, units=args.units)
     best, analysis, per = analyze_recording(rec)
     if args.report:
         _write_report(pathlib.Path(args.report), rec, analysis, per)

@@ -37,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--rpm', type=float, metavar='RPM',
                         help='shaft speed, when the file lacks it')
     parser.add_argument('--bearing', metavar='PRESET', help='bearing preset (6205, 6206 ...)')
+    parser.add_argument('--units', choices=('m/s^2', 'g'), default=None,
+                        help="units of the samples, replacing the file's (needed for a .wav "
+                             'or a bare .npy/.npz array)')
     parser.add_argument('--channels', nargs='+', metavar='NAME',
                         help='channels to keep (default: all)')
     parser.add_argument('--block-samples', type=int, metavar='N',
@@ -155,7 +158,8 @@ def run(args: argparse.Namespace) -> int:
     if args.block_samples is not None and args.block_samples < 1:
         msg = f'--block-samples must be >= 1 (got {args.block_samples})'
         raise ConfigError(msg)
-    rec = load_recording(args.path, fs_hz=args.fs, rpm=args.rpm, bearing=args.bearing)
+    rec = load_recording(args.path, fs_hz=args.fs, rpm=args.rpm, bearing=args.bearing,
+                         units=args.units)
     if rec.shaft_hz is None or not math.isfinite(rec.shaft_hz):
         msg = f'{args.path}: no shaft speed in the file; give it with --rpm'
         raise InputError(msg)
@@ -163,7 +167,8 @@ def run(args: argparse.Namespace) -> int:
     if rec.units == 'g':
         data = data * STANDARD_GRAVITY
     elif rec.units != 'm/s^2':
-        msg = f'{args.path}: units {rec.units!r} cannot be converted to m/s^2'
+        msg = (f'{args.path}: units {rec.units!r} cannot be converted to m/s^2: pass '
+               '--units m/s^2 or --units g')
         raise InputError(msg)
     bearings = {}
     for name, spec in rec.bearings.items():
