@@ -109,16 +109,24 @@ def _load_mat(path: pathlib.Path, channel: str | None) -> tuple[npt.NDArray[np.f
     if not found:
         msg = f'{path}: no X<rec>_DE_time / _FE_time variable (has {sorted(mat)})'
         raise InputError(msg)
-    want = (channel or 'DE').upper()
-    if want not in found:
-        msg = f'{path}: channel {want!r} not in the file (have {sorted(found)})'
-        raise InputError(msg)
+    if channel == '*':
+        wants = tuple(c for c in ('DE', 'FE', 'BA') if c in found)
+        lengths = {c: found[c].size for c in wants}
+        if len(set(lengths.values())) != 1:
+            msg = f'{path}: channels of different lengths {lengths}; take one with --channel'
+            raise InputError(msg)
+    else:
+        wants = ((channel or 'DE').upper(),)
+        if wants[0] not in found:
+            msg = f'{path}: channel {wants[0]!r} not in the file (have {sorted(found)})'
+            raise InputError(msg)
     bearings = {}
-    if want in _CWRU_BEARINGS:
-        name, preset = _CWRU_BEARINGS[want]
-        bearings[name] = {'preset': preset, 'channels': [want]}
+    for want in wants:
+        if want in _CWRU_BEARINGS:
+            name, preset = _CWRU_BEARINGS[want]
+            bearings[name] = {'preset': preset, 'channels': [want]}
     shaft = rpm / 60.0 if rpm else None
-    return found[want][None, :], (want,), shaft, bearings
+    return np.vstack([found[w] for w in wants]), wants, shaft, bearings
 
 
 def _load_text(path: pathlib.Path, channel: str | None) -> tuple[npt.NDArray[np.float64],
@@ -234,7 +242,8 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
         :data:`bearing_monitor.core.bearing.PRESETS`); overrides the file's.
     channel : str, optional
         ``DE`` / ``FE`` / ``BA`` for ``.mat``; a column index (or header
-        name) for text; a name or index otherwise.
+        name) for text; a name or index otherwise; ``'*'`` for a ``.mat``
+        keeps all of its DE, FE and BA channels (of one length).
     units : {'m/s^2', 'g'}, optional
         Units of the samples, replacing the file's (needed for a ``.wav`` or
         a bare array, whose units are otherwise ``'unknown'``).
@@ -283,7 +292,8 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
                 {'bearing': {'preset': preset, 'channels': list(names)}}
         shaft = rpm / 60.0 if rpm else rec.shaft_hz
         return Recording(data=data, fs_hz=float(fs_hz or rec.fs_hz), channel_names=names,
-                         units=units or rec.units, shaft_hz=shaft, bearings=bearings, source=str(p))
+                         units=units or rec.units, shaft_hz=shaft, bearings=bearings,
+                         source=str(p))
     if not p.is_file():
         msg = f'{p}: no such file'
         raise InputError(msg)

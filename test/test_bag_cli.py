@@ -545,3 +545,27 @@ def _analyze_args(path: pathlib.Path, *args: str) -> dict:
     result = _cli('analyze', str(path), *args, '--json')
     assert result.returncode == 0, result.stderr
     return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.timeout(120)
+def test_cwru_import_keeps_drive_end_and_fan_end(shared_data: pathlib.Path,
+                                                 tmp_path: pathlib.Path) -> None:
+    from bearing_monitor import cli
+    from bearing_monitor.recording import load_recording
+
+    mat = shared_data / 'cwru' / '132.mat'  # 0.007 in outer-race fault (drive end), 1750 rpm
+    out = tmp_path / 'cwru132'
+    assert cli.main(['import', str(mat), str(out), '--channels', 'DE', 'FE']) == 0
+    stream = read_stream(out)
+    assert stream.rig.channels == ('DE', 'FE')
+    assert stream.rig.bearings == {'drive_end': {'preset': '6205', 'channels': ('DE',)},
+                                   'fan_end': {'preset': '6203', 'channels': ('FE',)}}
+    fe = load_recording(mat, channel='FE')
+    assert stream.blocks[0].data[1, 5] == pytest.approx(fe.data[0, 5] * 9.80665, rel=1e-6)
+    assert cli.main(['import', str(mat), str(tmp_path / 'fe'), '--channels', 'FE']) == 0
+    assert read_stream(tmp_path / 'fe').rig.bearings == {
+        'fan_end': {'preset': '6203', 'channels': ('FE',)}}
+    # The drive end's outer-race line (BPFO 3.585 x 29.17 Hz = 104.6 Hz) in the bag.
+    obj = _analyze_args(out)
+    assert obj['fault'] == 'outer_race' and obj['frequency_hz'] == pytest.approx(104.6, abs=1.0)
+    assert obj['channels']['FE']['preset'] == '6203'

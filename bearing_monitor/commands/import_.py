@@ -41,10 +41,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="units of the samples, replacing the file's (needed for a .wav "
                              'or a bare .npy/.npz array)')
     parser.add_argument('--channels', nargs='+', metavar='NAME',
-                        help='channels to keep (default: all)')
+                        help='channels to keep (default: all; DE for a CWRU .mat, which '
+                             'also has FE (fan end, 6203) and BA)')
     parser.add_argument('--block-samples', type=int, metavar='N',
                         help='samples per /bearing/accel block (default: 0.1 s worth)')
     parser.add_argument('--compression', choices=('zstd', 'none'), default='zstd')
+
+
+def _mat_channels(args: argparse.Namespace) -> str | None:
+    """``'*'`` (every channel) for a .mat imported with --channels, else None (DE)."""
+    return '*' if args.channels and pathlib.Path(args.path).suffix.lower() == '.mat' else None
 
 
 def _select(rec, channels: Sequence[str] | None):
@@ -159,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
         msg = f'--block-samples must be >= 1 (got {args.block_samples})'
         raise ConfigError(msg)
     rec = load_recording(args.path, fs_hz=args.fs, rpm=args.rpm, bearing=args.bearing,
-                         units=args.units)
+                         units=args.units, channel=_mat_channels(args))
     if rec.shaft_hz is None or not math.isfinite(rec.shaft_hz):
         msg = f'{args.path}: no shaft speed in the file; give it with --rpm'
         raise InputError(msg)
