@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import math
+import pathlib
+import signal
+import subprocess
+import sys
 import time
 from typing import Callable
 
@@ -408,3 +412,104 @@ def test_a_flat_sensor_is_reported_not_diagnosed(ros) -> None:
     finally:
         for n in (env, diag, src):
             n.destroy_node()
+
+
+# ------------------------------------------------------------ start and stop
+def test_integer_literal_sets_a_double_parameter(ros) -> None:
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+    from bearing_monitor.nodes.simulator_node import SimulatorNode
+
+    # what `-p shaft_speed_hz:=30` and `fixed_band_hz:=[1000, 3000]` give rclpy: integers
+    sim = SimulatorNode(parameter_overrides=[Parameter('shaft_speed_hz', value=30),
+                                             Parameter('max_blocks', value=1)])
+    env = EnvelopeNode(parameter_overrides=[Parameter('fixed_band_hz', value=[1000, 3000])])
+    try:
+        p = sim.get_parameter('shaft_speed_hz')
+        assert p.type_ == Parameter.Type.DOUBLE and p.value == 30.0
+        assert sim.rig().shaft_hz == 30.0
+        assert sim._sim.ground_truth()['shaft_hz'] == 30.0
+        band = env.get_parameter('fixed_band_hz')
+        assert band.type_ == Parameter.Type.DOUBLE_ARRAY and list(band.value) == [1000.0, 3000.0]
+    finally:
+        sim.destroy_node()
+        env.destroy_node()
+
+
+def _run_node(module: str, *ros_args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-m', f'bearing_monitor.nodes.{module}',
+                           '--ros-args', *ros_args],
+                          capture_output=True, text=True, timeout=60)
+
+
+_CLEARANCE = 'simulator_node:\n  ros__parameters:\n    radial_clearance_m: -1.0e-6\n'
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize('module, args, files, line', [
+    ('simulator_node', ['-p', 'shaft_speed_hz:=-1'], {},
+     'simulator_node: parameter shaft_speed_hz must be in [0.5, 500] (got -1)'),
+    ('simulator_node', ['-p', 'shaft_speed_hz:=.nan'], {},
+     'simulator_node: parameter shaft_speed_hz must be in [0.5, 500] (got nan)'),
+    ('simulator_node', ['-p', 'shaft_speed_hz:=fast'], {},
+     "simulator_node: parameter shaft_speed_hz must be of type double (got 'fast' of type "
+     'string)'),
+    ('simulator_node', ['--params-file', '{clearance}'], {'clearance': _CLEARANCE},
+     'simulator_node: parameter radial_clearance_m must be in [0, 0.0001] (got -1e-06)'),
+    ('simulator_node', ['--params-file', '{broken}'], {'broken': 'a: [1, 2\n'},
+     "simulator_node: params file '{broken}' is not valid YAML (line 2): expected ',' "
+     "or ']', but got '<stream end>'"),
+    ('simulator_node', ['--params-file', '{missing}'], {},
+     "simulator_node: params file '{missing}' cannot be read: No such file or directory"),
+    ('envelope_node', ['-p', 'overlap:=1.5'], {},
+     'envelope_node: parameter overlap must be in [0, 0.95] (got 1.5)'),
+    ('diagnosis_node', ['-p', 'declare_windows:=0'], {},
+     'diagnosis_node: parameter declare_windows must be in [1, 100] (got 0)'),
+    ('monitor', ['--params-file', '{broken}'], {'broken': 'simulator_node: [\n'},
+     "monitor: params file '{broken}' is not valid YAML (line 2): expected the node "
+     "content, but found '<stream end>'"),
+])
+def test_bad_start_parameters_exit_2_with_one_line(ros_domain: int, tmp_path, module: str,
+                                                   args: list[str], files: dict[str, str],
+                                                   line: str) -> None:
+    paths = {name: str(tmp_path / f'{name}.yaml') for name in ('clearance', 'broken', 'missing')}
+    for name, text in files.items():
+        pathlib.Path(paths[name]).write_text(text)
+    out = _run_node(module, *(a.format_map(paths) for a in args))
+    assert out.returncode == 2, out.stderr[-3000:]
+    assert out.stderr.strip().splitlines() == [line.format_map(paths)]
+
+
+@pytest.mark.timeout(120)
+def test_sigterm_stops_the_simulator_cleanly(ros_domain: int, tmp_path) -> None:
+    # Fast small blocks: the timer is often publishing when SIGTERM shuts the context down.
+    for k in range(4):
+        log = tmp_path / f'sim{k}.log'
+        with open(log, 'w') as f:
+            proc = subprocess.Popen([sys.executable, '-m', 'bearing_monitor.nodes.simulator_node',
+                                     '--ros-args', '-p', 'speedup:=10.0', '-p',
+                                     'block_samples:=100'], stdout=f, stderr=subprocess.STDOUT)
+        try:
+            deadline = time.monotonic() + 30.0
+            while 'streaming 4 channels' not in log.read_text() and time.monotonic() < deadline:
+                assert proc.poll() is None, log.read_text()
+                time.sleep(0.1)
+            time.sleep(0.5 + 0.3 * k)
+            proc.send_signal(signal.SIGTERM)
+            rc = proc.wait(timeout=15)
+        finally:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                proc.wait(timeout=15)
+        text = log.read_text()
+        assert rc == 0, text[-3000:]
+        assert 'Traceback' not in text and 'RCLError' not in text
+
+
+def test_demo_rejects_a_seed_out_of_range(ros_domain: int) -> None:
+    for seed in ('-1', '99999999999'):
+        out = subprocess.run([sys.executable, '-m', 'bearing_monitor.cli', 'demo', '--seed',
+                              seed, '--json'], capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2, out.stderr[-3000:]
+        assert out.stderr.strip().splitlines() == [
+            f'bearing-monitor demo: --seed must be in [0, 2147483647] (got {seed})']
+        assert out.stdout == ''

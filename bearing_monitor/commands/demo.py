@@ -23,6 +23,8 @@ from typing import Any
 
 FAULTS = ('outer_race', 'inner_race', 'ball', 'none')
 MODELS = ('contact', 'paper')
+#: Largest simulator seed (the simulator node's ``seed`` parameter range).
+SEED_MAX = 2**31 - 1
 _LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 
 
@@ -36,7 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='simulator model (default contact)')
     parser.add_argument('--speedup', type=float, default=1.0,
                         help='simulated seconds per wall-clock second (default 1)')
-    parser.add_argument('--seed', type=int, default=0, help='simulator seed')
+    parser.add_argument('--seed', type=int, default=0,
+                        help=f'simulator seed, 0..{SEED_MAX} (default 0)')
     parser.add_argument('--json', action='store_true',
                         help='last stdout line: one JSON object with the result')
 
@@ -53,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f'--duration must be in [0.5, 3600] s (got {args.duration!r})')
     if not (math.isfinite(args.speedup) and 0.1 <= args.speedup <= 100.0):
         raise InputError(f'--speedup must be in [0.1, 100] (got {args.speedup!r})')
+    if not 0 <= args.seed <= SEED_MAX:
+        raise InputError(f'--seed must be in [0, {SEED_MAX}] (got {args.seed})')
 
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray

@@ -12,13 +12,28 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+import sys
 from typing import Any, Callable, Iterable, Mapping
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+import rclpy
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterException)
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+import yaml
+
+from bearing_monitor.errors import ConfigError
+
+#: Raised by ``rclpy.init`` for bad ``--ros-args`` (a params file that is missing or not
+#: valid YAML) and by rcl calls made after the context was shut down.
+RCLError = _rclpy.RCLError
+#: What starting a node raises for bad arguments, parameters or params files:
+#: ``main()`` prints :func:`startup_error_line` and exits 2 on these.
+STARTUP_ERRORS = (ValueError, ParameterException, RCLError)
 
 LEVEL_BYTES = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
                'ERROR': DiagnosticStatus.ERROR, 'STALE': DiagnosticStatus.STALE}
@@ -61,12 +76,60 @@ def _descriptor(name: str, value: Any, description: str, *, read_only: bool,
     return d
 
 
+def _overrides(node: Node) -> dict[str, Parameter]:
+    # rclpy keeps the command-line and params-file values of a node here and offers no
+    # public accessor; they are read (and int -> float coerced) before the declaration.
+    return getattr(node, '_parameter_overrides', {})
+
+
+def _coerce_override(node: Node, name: str, default: Any) -> None:
+    """Let an integer literal (``-p shaft_speed_hz:=30``) set a double parameter."""
+    param = _overrides(node).get(name)
+    if param is None:
+        return
+    value = param.value
+    if isinstance(default, float) and param.type_ == Parameter.Type.INTEGER:
+        _overrides(node)[name] = Parameter(name, Parameter.Type.DOUBLE, float(value))
+    elif (isinstance(default, list) and default and isinstance(default[0], float)
+          and param.type_ == Parameter.Type.INTEGER_ARRAY):
+        _overrides(node)[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY,
+                                           [float(v) for v in value])
+
+
 def declare(node: Node, name: str, default: Any, description: str, *, read_only: bool = False,
             value_range: tuple[float, float] | None = None) -> Any:
-    """Declare one parameter with a descriptor; return its (possibly overridden) value."""
-    node.declare_parameter(name, default, _descriptor(name, default, description,
-                                                      read_only=read_only,
-                                                      value_range=value_range))
+    """Declare one parameter with a descriptor; return its (possibly overridden) value.
+
+    An integer given for a double parameter (or an integer array for a double array) is
+    taken as the equal float.
+
+    Raises
+    ------
+    ConfigError
+        When the override (command line, params file) is out of ``value_range``, not a
+        number, or of the wrong type; the message names parameter and value.
+    """
+    _coerce_override(node, name, default)
+    try:
+        node.declare_parameter(name, default, _descriptor(name, default, description,
+                                                          read_only=read_only,
+                                                          value_range=value_range))
+    except InvalidParameterValueException as exc:
+        got = _overrides(node)[name].value if name in _overrides(node) else default
+        m = re.search(r'Reason: (.*): ' + re.escape(name) + '$', str(exc), re.S)
+        reason = m.group(1) if m else str(exc)
+        if value_range is not None and 'out of range' in reason:
+            lo, hi = (int(v) if isinstance(default, int) else f'{v:g}' for v in value_range)
+            msg = f'parameter {name} must be in [{lo}, {hi}] (got {_fmt(got)})'
+        else:
+            msg = f'parameter {name} rejected (got {_fmt(got)}): {reason}'
+        raise ConfigError(msg) from None
+    except InvalidParameterTypeException:
+        got = _overrides(node)[name].value
+        want = Parameter.Type.from_parameter_value(default).name.lower().replace('_', ' ')
+        have = Parameter.Type.from_parameter_value(got).name.lower().replace('_', ' ')
+        msg = f'parameter {name} must be of type {want} (got {got!r} of type {have})'
+        raise ConfigError(msg) from None
     return node.get_parameter(name).value
 
 
@@ -170,6 +233,63 @@ def make_status(name: str, hardware_id: str, level: str, message: str,
                                     for k, v in values.items()])
 
 
+def ros_init(args: list[str] | None = None) -> None:
+    """``rclpy.init(args=args)`` after checking each ``--params-file`` of the arguments.
+
+    rcl reports a missing or malformed params file on two lines (its own log line and
+    an ``RCLError``); the check here says it in one, naming the file.
+
+    Raises
+    ------
+    ConfigError
+        A params file does not exist, cannot be read, is not YAML or not a mapping.
+    RCLError
+        From ``rclpy.init`` (any other bad ``--ros-args``).
+    """
+    argv = sys.argv if args is None else args
+    for flag, path in zip(argv, argv[1:]):
+        if flag != '--params-file':
+            continue
+        try:
+            with open(path, encoding='utf-8') as f:
+                content = yaml.safe_load(f)
+        except OSError as exc:
+            msg = f'params file {path!r} cannot be read: {exc.strerror or exc}'
+            raise ConfigError(msg) from None
+        except yaml.YAMLError as exc:
+            where = getattr(exc, 'problem_mark', None)
+            line = f' (line {where.line + 1})' if where is not None else ''
+            msg = f'params file {path!r} is not valid YAML{line}: {getattr(exc, "problem", exc)}'
+            raise ConfigError(msg) from None
+        if not isinstance(content, dict):
+            msg = (f'params file {path!r} must map node names to ros__parameters '
+                   f'(got {type(content).__name__})')
+            raise ConfigError(msg)
+    rclpy.init(args=args)
+
+
+def startup_error_line(prog: str, exc: BaseException) -> str:
+    """One line saying why ``prog`` could not start (rcl's source locations dropped)."""
+    text = re.sub(r',\s*at\s+\S+:\d+', '', str(exc))
+    text = ' '.join(text.split())
+    return f'{prog}: {text}'
+
+
+def startup_failed(prog: str, exc: BaseException) -> int:
+    """Print :func:`startup_error_line` on stderr; return the exit code 2."""
+    print(startup_error_line(prog, exc), file=sys.stderr)
+    return 2
+
+
+def shut_down_while_running(exc: BaseException) -> bool:
+    """True for an rcl error raised because the context was shut down (SIGTERM, SIGINT).
+
+    A callback already running when the signal handler shuts the context down fails
+    with ``RCLError: ... context is invalid``; that is the normal end of the node.
+    """
+    return isinstance(exc, RCLError) and not rclpy.ok()
+
+
 class InputErrors:
     """Counts malformed messages per topic and logs them throttled.
 
@@ -217,6 +337,8 @@ def guarded(node: Node, errors: InputErrors, topic: str,
         except ValueError as exc:  # InputError, ConfigError and the core's ValueErrors
             errors.report(topic, exc)
         except Exception as exc:  # noqa: BLE001 - a node must survive any bad message
+            if shut_down_while_running(exc):
+                return  # publishing the result raced the shutdown: not the message's fault
             errors.report(topic, exc)
             node.get_logger().error(f'unexpected {type(exc).__name__} on {topic}: {exc}',
                                     throttle_duration_sec=5.0)

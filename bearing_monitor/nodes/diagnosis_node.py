@@ -30,9 +30,11 @@ from bearing_monitor.core.streaming import (BearingDecision, HysteresisTracker, 
                                             TrackerConfig, channels_from_topics,
                                             diagnose_window)
 from bearing_monitor.errors import InputError
-from bearing_monitor.nodes.common import (LEVEL_RANK, InputErrors, accepted,
+from bearing_monitor.nodes.common import (LEVEL_RANK, STARTUP_ERRORS, InputErrors, accepted,
                                           config_from_changes, declare, declare_config,
-                                          guarded, make_status, rejected)
+                                          guarded, make_status, rejected,
+                                          ros_init, shut_down_while_running,
+                                          startup_failed)
 
 TRACKER_RANGES = {'declare_windows': (1, 100), 'clear_windows': (1, 100),
                   'min_confidence': (0.0, 1.0)}
@@ -255,16 +257,21 @@ class DiagnosisNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the diagnosis node (``ros2 run bearing_monitor diagnosis_node``)."""
-    rclpy.init(args=args)
+    try:
+        ros_init(args)
+    except STARTUP_ERRORS as exc:
+        return startup_failed('diagnosis_node', exc)
     node = None
     try:
         node = DiagnosisNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
-        print(f'diagnosis_node: {exc}', file=sys.stderr)
-        return 2
+    except STARTUP_ERRORS as exc:
+        if node is None:
+            return startup_failed('diagnosis_node', exc)
+        if not shut_down_while_running(exc):
+            raise
     finally:
         if node is not None:
             node.destroy_node()

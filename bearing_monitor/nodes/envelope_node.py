@@ -27,8 +27,11 @@ from bearing_monitor import msgs
 from bearing_monitor.core.analysis import AnalysisConfig
 from bearing_monitor.core.streaming import (StreamConfig, WindowBuffer, analyze_stream_window,
                                             window_status)
-from bearing_monitor.nodes.common import (InputErrors, accepted, config_from_changes, declare,
-                                          declare_config, guarded, make_status, rejected)
+from bearing_monitor.nodes.common import (STARTUP_ERRORS, InputErrors, accepted,
+                                          config_from_changes, declare, declare_config,
+                                          guarded, make_status, rejected,
+                                          ros_init, shut_down_while_running,
+                                          startup_failed)
 
 STREAM_RANGES = {'window_s': (0.01, 60.0), 'overlap': (0.0, 0.95)}
 #: Descriptor ranges of AnalysisConfig fields (the dataclass still validates).
@@ -195,16 +198,21 @@ class EnvelopeNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the envelope-analysis node (``ros2 run bearing_monitor envelope_node``)."""
-    rclpy.init(args=args)
+    try:
+        ros_init(args)
+    except STARTUP_ERRORS as exc:
+        return startup_failed('envelope_node', exc)
     node = None
     try:
         node = EnvelopeNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
-        print(f'envelope_node: {exc}', file=sys.stderr)
-        return 2
+    except STARTUP_ERRORS as exc:
+        if node is None:
+            return startup_failed('envelope_node', exc)
+        if not shut_down_while_running(exc):
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -14,6 +14,8 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+from bearing_monitor.nodes.common import (STARTUP_ERRORS, ros_init, shut_down_while_running,
+                                          startup_failed)
 from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
 from bearing_monitor.nodes.envelope_node import EnvelopeNode
 from bearing_monitor.nodes.simulator_node import SimulatorNode
@@ -21,19 +23,26 @@ from bearing_monitor.nodes.simulator_node import SimulatorNode
 
 def main(args: list[str] | None = None) -> int:
     """Run simulator, envelope and diagnosis nodes in this process."""
-    rclpy.init(args=args)
+    try:
+        ros_init(args)
+    except STARTUP_ERRORS as exc:
+        return startup_failed('monitor', exc)
     nodes = []
+    started = False
     executor = SingleThreadedExecutor()
     try:
         for cls in (SimulatorNode, EnvelopeNode, DiagnosisNode):
             nodes.append(cls())
             executor.add_node(nodes[-1])
+        started = True
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
-        print(f'monitor: {exc}', file=sys.stderr)
-        return 2
+    except STARTUP_ERRORS as exc:
+        if not started:
+            return startup_failed('monitor', exc)
+        if not shut_down_while_running(exc):
+            raise
     finally:
         executor.shutdown()
         for node in nodes:

@@ -32,8 +32,10 @@ from bearing_monitor import msgs
 from bearing_monitor.core.simulator import Simulator, SimulatorConfig
 from bearing_monitor.core.streaming import RigInfo
 from bearing_monitor.errors import SimulationError
-from bearing_monitor.nodes.common import (accepted, config_from_changes, declare,
-                                          declare_config, make_status, rejected)
+from bearing_monitor.nodes.common import (STARTUP_ERRORS, accepted, config_from_changes,
+                                          declare, declare_config, make_status, rejected,
+                                          ros_init, shut_down_while_running,
+                                          startup_failed)
 
 #: Parameter ranges of SimulatorConfig fields (the dataclass still validates).
 RANGES = {
@@ -237,16 +239,21 @@ class SimulatorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the simulator node (``ros2 run bearing_monitor simulator_node``)."""
-    rclpy.init(args=args)
+    try:
+        ros_init(args)
+    except STARTUP_ERRORS as exc:
+        return startup_failed('simulator_node', exc)
     node = None
     try:
         node = SimulatorNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
-        print(f'simulator_node: {exc}', file=sys.stderr)
-        return 2
+    except STARTUP_ERRORS as exc:
+        if node is None:
+            return startup_failed('simulator_node', exc)
+        if not shut_down_while_running(exc):
+            raise
     finally:
         if node is not None:
             node.destroy_node()
