@@ -569,3 +569,15 @@ def test_cwru_import_keeps_drive_end_and_fan_end(shared_data: pathlib.Path,
     obj = _analyze_args(out)
     assert obj['fault'] == 'outer_race' and obj['frequency_hz'] == pytest.approx(104.6, abs=1.0)
     assert obj['channels']['FE']['preset'] == '6203'
+
+
+def test_analyze_bag_rejects_a_speed_its_sample_rate_cannot_resolve(capsys) -> None:
+    from bearing_monitor import cli
+
+    # 6206 at 50000 rpm: BPFI 4518.5 Hz, beyond what 10 kHz (fs/2 > 3 x 4518.5) resolves.
+    assert cli.main(['analyze', str(SAMPLES / 'healthy'), '--rpm', '50000']) == 2
+    err = capsys.readouterr().err
+    assert 'sample rate 10000 Hz cannot resolve bearing 6206 at 50000 rpm' in err
+    assert 'need fs > 27111 Hz' in err
+    assert cli.main(['analyze', str(SAMPLES / 'healthy'), '--rpm', '1e6']) == 2
+    assert '--rpm must be a finite speed in (0, 100000]' in capsys.readouterr().err

@@ -58,21 +58,21 @@ MAX_RPM = 100000.0
 NYQUIST_MARGIN = 3.0
 
 
-def _check_resolvable(rec: Recording, geom) -> None:
-    """Raise InputError when ``rec.fs_hz`` cannot resolve ``geom``'s fault frequencies.
+def _check_resolvable(source: str, fs_hz: float, shaft_hz: float, geom) -> None:
+    """Raise InputError when ``fs_hz`` cannot resolve ``geom``'s fault frequencies.
 
     The envelope spectrum must show a fault line and its harmonics, so fs/2
     has to be above ``NYQUIST_MARGIN`` times the highest of BPFO, BPFI and
-    2xBSF at the recording's shaft speed.
+    2xBSF at the shaft speed ``shaft_hz``.
     """
-    ff = geom.frequencies(rec.shaft_hz)
+    ff = geom.frequencies(shaft_hz)
     top = max(ff.bpfo_hz, ff.bpfi_hz, ff.two_bsf_hz)
     need = 2.0 * NYQUIST_MARGIN * top
-    if rec.fs_hz <= need:
-        msg = (f'{rec.source}: sample rate {rec.fs_hz:g} Hz cannot resolve bearing '
-               f'{geom.name} at {rec.shaft_hz * 60.0:g} rpm (highest fault frequency '
+    if fs_hz <= need:
+        msg = (f'{source}: sample rate {fs_hz:g} Hz cannot resolve bearing '
+               f'{geom.name} at {shaft_hz * 60.0:g} rpm (highest fault frequency '
                f'{top:.1f} Hz; need fs > {need:.0f} Hz, i.e. fs/2 above '
-               f'{NYQUIST_MARGIN:g}x it): check --fs and --rpm')
+               f'{NYQUIST_MARGIN:g}x it): check the sample rate and --rpm')
         raise InputError(msg)
 
 
@@ -117,7 +117,7 @@ def analyze_recording(rec: Recording, *, config: AnalysisConfig = AnalysisConfig
             geoms[name] = bearing_preset(spec['preset'])
         except ValueError as exc:
             raise InputError(str(exc)) from None
-        _check_resolvable(rec, geoms[name])
+        _check_resolvable(rec.source, rec.fs_hz, rec.shaft_hz, geoms[name])
     analysis = analyze_window(rec.data, fs_hz=rec.fs_hz, channel_names=rec.channel_names,
                               config=config, units=rec.units)
     per: dict[str, Diagnosis] = {}
@@ -334,6 +334,17 @@ def analyze_bag(path: str | pathlib.Path, *, rpm: float | None = None,
     if info.shaft_hz is None:
         msg = f'{path}: the bag records no shaft speed: pass --rpm RPM'
         raise InputError(msg)
+    if not 0 < info.shaft_hz * 60.0 <= MAX_RPM:
+        msg = (f'{path}: shaft speed {info.shaft_hz * 60.0:g} rpm is outside '
+               f'(0, {MAX_RPM:g}] rpm: pass a real --rpm RPM')
+        raise InputError(msg)
+    if info.sample_rate_hz:
+        for spec in info.bearings.values():
+            try:
+                geom = bearing_preset(spec['preset'])
+            except (ValueError, TypeError, KeyError):
+                continue  # run_stream reports an unknown preset
+            _check_resolvable(str(path), info.sample_rate_hz, info.shaft_hz, geom)
     result = run_stream(stream.blocks, info)
     if not result.final:
         msg = (f'{path}: too short for one analysis window ({result.counters.blocks} '
