@@ -238,7 +238,7 @@ def test_demo_command_reports_detected_vs_expected(ros_domain: int) -> None:
                          capture_output=True, text=True, timeout=100, env=env)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
     result = json.loads(out.stdout.strip().splitlines()[-1])
-    assert set(result) >= {'fault', 'detected_hz', 'expected_hz', 'status'}
+    assert list(result) == ['fault', 'detected_hz', 'expected_hz', 'status']
     assert result['fault'] == 'inner_race'
     assert result['status'] in ('WARN', 'ERROR')
     assert abs(result['detected_hz'] - result['expected_hz']) / result['expected_hz'] < 0.005

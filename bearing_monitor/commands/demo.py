@@ -162,7 +162,7 @@ def _report(args: argparse.Namespace, state: dict[str, Any], out: Any) -> int:
     for name, (lvl, text, _) in sorted(diag.items()):
         print(f'  {name}: {lvl}: {text}', file=out)
     if args.json:
+        # Exactly the keys of the contract: other tools parse this line.
         print(json.dumps({'fault': fault, 'detected_hz': detected_hz,
-                          'expected_hz': expected_hz, 'status': status,
-                          'expected_fault': args.fault, 'model': args.model}))
+                          'expected_hz': expected_hz, 'status': status}))
     return 0 if ok else 1
