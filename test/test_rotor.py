@@ -83,4 +83,5 @@ def test_paper_command_rejects_bad_duration(tmp_path, capsys):
     from bearing_monitor.cli import main
 
     assert main(['paper', '--out', str(tmp_path), '--duration-s', 'nan']) == 2
-    assert '--duration-s must be finite' in capsys.readouterr().err
+    assert capsys.readouterr().err.strip() == \
+        'bearing-monitor paper: --duration-s must be in [0.5, 60] s (got nan)'
