@@ -328,6 +328,40 @@ class InputErrors:
         return out
 
 
+def spin_node(prog: str, factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Run one node until SIGINT/SIGTERM: the body of every single-node ``main``.
+
+    The Jazzy form of ros2/demos: init (:func:`ros_init`, which checks the
+    params files first), ``rclpy.spin(node)``, ``except (KeyboardInterrupt,
+    ExternalShutdownException): pass``, finally ``destroy_node`` and
+    ``rclpy.try_shutdown()``. A bad argument, parameter or params file while
+    starting is one line on stderr and exit status 2; an RCLError raised
+    because the context shut down under a timer (SIGTERM) is the normal end.
+    """
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        ros_init(args)
+    except STARTUP_ERRORS as exc:
+        return startup_failed(prog, exc)
+    node = None
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except STARTUP_ERRORS as exc:
+        if node is None:
+            return startup_failed(prog, exc)
+        if not shut_down_while_running(exc):
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
 def guarded(node: Node, errors: InputErrors, topic: str,
             fn: Callable[[Any], None]) -> Callable[[Any], None]:
     """Wrap a subscription callback: bad input is counted, never raised into the executor."""

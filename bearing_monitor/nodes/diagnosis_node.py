@@ -18,9 +18,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import Float32MultiArray, String
 
@@ -30,11 +28,9 @@ from bearing_monitor.core.streaming import (BearingDecision, HysteresisTracker, 
                                             TrackerConfig, channels_from_topics,
                                             diagnose_window)
 from bearing_monitor.errors import InputError
-from bearing_monitor.nodes.common import (LEVEL_RANK, STARTUP_ERRORS, InputErrors, accepted,
-                                          config_from_changes, declare, declare_config,
-                                          guarded, make_status, rejected,
-                                          ros_init, shut_down_while_running,
-                                          startup_failed)
+from bearing_monitor.nodes.common import (LEVEL_RANK, InputErrors, accepted, config_from_changes,
+                                          declare, declare_config, guarded, make_status, rejected,
+                                          spin_node)
 
 TRACKER_RANGES = {'declare_windows': (1, 100), 'clear_windows': (1, 100),
                   'min_confidence': (0.0, 1.0)}
@@ -257,26 +253,7 @@ class DiagnosisNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the diagnosis node (``ros2 run bearing_monitor diagnosis_node``)."""
-    try:
-        ros_init(args)
-    except STARTUP_ERRORS as exc:
-        return startup_failed('diagnosis_node', exc)
-    node = None
-    try:
-        node = DiagnosisNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except STARTUP_ERRORS as exc:
-        if node is None:
-            return startup_failed('diagnosis_node', exc)
-        if not shut_down_while_running(exc):
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node('diagnosis_node', DiagnosisNode, args)
 
 
 if __name__ == '__main__':

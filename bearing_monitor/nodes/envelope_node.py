@@ -17,9 +17,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import Float32MultiArray, String
 
@@ -27,11 +25,9 @@ from bearing_monitor import msgs
 from bearing_monitor.core.analysis import AnalysisConfig
 from bearing_monitor.core.streaming import (StreamConfig, WindowBuffer, analyze_stream_window,
                                             window_status)
-from bearing_monitor.nodes.common import (STARTUP_ERRORS, InputErrors, accepted,
-                                          config_from_changes, declare, declare_config,
-                                          guarded, make_status, rejected,
-                                          ros_init, shut_down_while_running,
-                                          startup_failed)
+from bearing_monitor.nodes.common import (InputErrors, accepted, config_from_changes, declare,
+                                          declare_config, guarded, make_status, rejected,
+                                          spin_node)
 
 STREAM_RANGES = {'window_s': (0.01, 60.0), 'overlap': (0.0, 0.95)}
 #: Descriptor ranges of AnalysisConfig fields (the dataclass still validates).
@@ -198,26 +194,7 @@ class EnvelopeNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the envelope-analysis node (``ros2 run bearing_monitor envelope_node``)."""
-    try:
-        ros_init(args)
-    except STARTUP_ERRORS as exc:
-        return startup_failed('envelope_node', exc)
-    node = None
-    try:
-        node = EnvelopeNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except STARTUP_ERRORS as exc:
-        if node is None:
-            return startup_failed('envelope_node', exc)
-        if not shut_down_while_running(exc):
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node('envelope_node', EnvelopeNode, args)
 
 
 if __name__ == '__main__':

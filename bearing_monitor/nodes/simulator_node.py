@@ -21,9 +21,7 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float32MultiArray, String
@@ -32,10 +30,8 @@ from bearing_monitor import msgs
 from bearing_monitor.core.simulator import Simulator, SimulatorConfig
 from bearing_monitor.core.streaming import RigInfo
 from bearing_monitor.errors import SimulationError
-from bearing_monitor.nodes.common import (STARTUP_ERRORS, accepted, config_from_changes,
-                                          declare, declare_config, make_status, rejected,
-                                          ros_init, shut_down_while_running,
-                                          startup_failed)
+from bearing_monitor.nodes.common import (accepted, config_from_changes, declare, declare_config,
+                                          make_status, rejected, spin_node)
 
 #: Parameter ranges of SimulatorConfig fields (the dataclass still validates).
 RANGES = {
@@ -239,26 +235,7 @@ class SimulatorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the simulator node (``ros2 run bearing_monitor simulator_node``)."""
-    try:
-        ros_init(args)
-    except STARTUP_ERRORS as exc:
-        return startup_failed('simulator_node', exc)
-    node = None
-    try:
-        node = SimulatorNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except STARTUP_ERRORS as exc:
-        if node is None:
-            return startup_failed('simulator_node', exc)
-        if not shut_down_while_running(exc):
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node('simulator_node', SimulatorNode, args)
 
 
 if __name__ == '__main__':
