@@ -23,6 +23,7 @@ explains each choice and shows the results on the real recordings.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -232,6 +233,14 @@ class WindowAnalysis:
         raise KeyError(msg)
 
 
+@functools.lru_cache(maxsize=16)
+def _tukey(n: int, fraction: float) -> npt.NDArray[np.float64]:
+    """Tukey taper of ``n`` samples (cached, read-only; ones when fraction is 0)."""
+    w = scipy.signal.windows.tukey(n, fraction) if fraction > 0 else np.ones(n)
+    w.flags.writeable = False
+    return w
+
+
 def _rejected(name: str, fs_hz: float, n: int, status: str, detail: str, df: float,
               n_spec: int, env_df: float, n_env: int) -> ChannelAnalysis:
     return ChannelAnalysis(
@@ -299,13 +308,13 @@ def analyze_window(x: npt.ArrayLike, *, fs_hz: float, channel_names: Sequence[st
     if ok:
         xo = x[ok] - x[ok].mean(axis=1, keepdims=True)
         df, spec_amp = amplitude_spectrum(xo, fs_hz=fs_hz, segment_s=config.spectrum_segment_s)
-        taper = scipy.signal.windows.tukey(n, config.taper_fraction) \
-            if config.taper_fraction > 0 else np.ones(n)
+        taper = _tukey(n, config.taper_fraction)
         spec = scipy.fft.rfft(xo * taper, axis=-1)
         gain = math.sqrt(float(np.mean(taper ** 2)))
         vel = velocity_rms_mm_s(xo, fs_hz=fs_hz, units=units, spectrum=spec) / gain
-        m2 = np.mean(xo ** 2, axis=1)
-        kurt = np.mean(xo ** 4, axis=1) / (m2 * m2)
+        sq = xo * xo  # xo ** 4 would take numpy's general pow path, 20x slower
+        m2 = np.mean(sq, axis=1)
+        kurt = np.mean(sq * sq, axis=1) / (m2 * m2)
         if config.prewhiten:
             mag = np.abs(spec)
             demod = spec / np.maximum(mag, 1e-300)

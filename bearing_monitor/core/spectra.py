@@ -6,6 +6,7 @@ axis at once (channels), so a 4-channel window costs one batched FFT.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -15,6 +16,7 @@ import scipy.signal
 
 __all__ = [
     'amplitude_spectrum',
+    'hann',
     'welch_psd',
     'interpolate_peak',
     'segment_count',
@@ -26,6 +28,18 @@ def _check_fs(fs_hz: float) -> None:
             or not math.isfinite(fs_hz) or fs_hz <= 0:
         msg = f'fs_hz must be a finite number > 0 (got {fs_hz!r})'
         raise ValueError(msg)
+
+
+@functools.lru_cache(maxsize=32)
+def hann(n: int) -> npt.NDArray[np.float64]:
+    """Periodic Hann window of ``n`` samples (cached, read-only).
+
+    A streaming window asks for the same few lengths every time; building a
+    10 000-point window costs about as much as its FFT.
+    """
+    w = scipy.signal.get_window('hann', n, fftbins=True)
+    w.flags.writeable = False
+    return w
 
 
 def segment_count(n_samples: int, segment: int, overlap: float = 0.5) -> int:
@@ -93,7 +107,7 @@ def amplitude_spectrum(x: npt.ArrayLike, *, fs_hz: float, segment_s: float | Non
         msg = f'overlap must be in [0, 1) (got {overlap!r})'
         raise ValueError(msg)
     seg = n if segment_s is None else int(min(n, max(2, round(segment_s * fs_hz))))
-    w = scipy.signal.get_window('hann', seg, fftbins=True)
+    w = hann(seg)
     segs = _segments(x, seg, overlap)
     if detrend:
         segs = segs - segs.mean(axis=-1, keepdims=True)
