@@ -15,6 +15,12 @@ and listens from this process.
   envelope node lost no block, the simulator stayed on schedule and every
   window was diagnosed.
 
+Before the node runs it prints a reference: one simulated 4 x 10 kHz window
+analysed in this process, back to back and then idle between windows at the
+node's cadence (0.5 s). On a shared virtual machine the idle case is slower
+and has a long tail (cold caches, host scheduling); that tail is the floor
+under the node set's p99.
+
 Usage: ``python benchmarks/pipeline.py [--seconds 20] [--max 64]``; the last
 stdout line is ``{"cpu_percent", "latency_p99_ms", "max_speedup"}``.
 """
@@ -161,6 +167,28 @@ def _run(listener: Listener, speedup: float, seconds: float,
     }
 
 
+def _reference(repeats: int = 30) -> dict[str, float]:
+    """Analysis time of one window, back to back and at the node's cadence, ms."""
+    from bearing_monitor.core.analysis import AnalysisConfig, analyze_window
+    from bearing_monitor.core.simulator import Simulator, SimulatorConfig
+
+    x = Simulator(SimulatorConfig()).generate(10_000)
+    names = [f's{i + 1}' for i in range(x.shape[0])]
+    cfg = AnalysisConfig()
+    out = {}
+    for label, pause in (('busy', 0.0), ('idle', 0.5)):
+        times = []
+        for i in range(repeats + 2):
+            time.sleep(pause)
+            t0 = time.perf_counter()
+            analyze_window(x, fs_hz=10_000.0, channel_names=names, config=cfg)
+            if i >= 2:
+                times.append(1e3 * (time.perf_counter() - t0))
+        out[f'{label}_p50_ms'] = float(np.percentile(times, 50))
+        out[f'{label}_p99_ms'] = float(np.percentile(times, 99))
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=20.0,
@@ -171,6 +199,11 @@ def main() -> int:
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     import rclpy
 
+    ref = _reference()
+    print(f'reference, one window analysed in this process: back to back p50 '
+          f'{ref["busy_p50_ms"]:.1f} ms, p99 {ref["busy_p99_ms"]:.1f} ms; idle 0.5 s between '
+          f'windows (the node cadence) p50 {ref["idle_p50_ms"]:.1f} ms, p99 '
+          f'{ref["idle_p99_ms"]:.1f} ms', flush=True)
     rclpy.init()
     listener = Listener()
     try:
