@@ -7,10 +7,13 @@ and listens from this process.
 * cpu_percent: CPU time of the three processes (utime + stime from /proc) over
   a measurement interval at 10 kHz x 4 channels in real time, in percent of
   one core.
-* latency_p99_ms: for every analysed window, the time from the arrival (here)
-  of the accel block holding the window's last sample to the arrival of the
-  ``/bearing/fault_frequency`` message of that window (same stamp): envelope
-  analysis + diagnosis + two DDS hops. 99th percentile, ms.
+* latency_p99_ms: for every analysed window, the time from the publication
+  of the accel block holding the window's last sample (its DDS source
+  timestamp, when the simulator published it) to the publication of the
+  ``/bearing/fault_frequency`` message of that window (same stamp; its
+  source timestamp): two DDS hops + envelope analysis + diagnosis. 99th
+  percentile, ms. The same interval between the two messages' arrivals here
+  is printed too: it adds this listener's own delivery delays.
 * max_speedup: highest simulator speed-up tried (doubling) at which the
   envelope node lost no block, the simulator stayed on schedule and every
   window was diagnosed.
@@ -98,23 +101,27 @@ class Listener:
     def reset(self) -> None:
         self.block_arrival: dict[int, float] = {}
         self.latencies: list[float] = []
+        self.arrival_latencies: list[float] = []
         self.analysis_ms: list[float] = []
         self.windows = 0
         self.blocks = 0
         self.values: dict[str, dict[str, str]] = {}
 
-    def _on_block(self, m) -> None:
+    # Two-argument callbacks get rclpy's message info: source_timestamp (set by
+    # the publisher) and received_timestamp (set here by the middleware), ns.
+    def _on_block(self, m, info) -> None:
         stamp = int(m.layout.dim[1].label.rsplit('stamp_ns=', 1)[1])
-        self.block_arrival[stamp] = time.monotonic()
+        self.block_arrival[stamp] = (time.monotonic(), info['source_timestamp'])
         self.blocks += 1
 
-    def _on_fault(self, m) -> None:
+    def _on_fault(self, m, info) -> None:
         now = time.monotonic()
         f = self.msgs.msg_to_fault_frequency(m)
         self.windows += 1
         t0 = self.block_arrival.get(f.stamp_ns)
         if t0 is not None:
-            self.latencies.append(1e3 * (now - t0))
+            self.latencies.append(1e-6 * (info['source_timestamp'] - t0[1]))
+            self.arrival_latencies.append(1e3 * (now - t0[0]))
 
     def _on_status(self, m) -> None:
         self.analysis_ms.append(float(json.loads(m.data).get('analysis_ms', 'nan')))
@@ -148,6 +155,7 @@ def _run(listener: Listener, speedup: float, seconds: float,
     sim = listener.values.get('bearing_monitor: simulator', {})
     diag = listener.values.get('bearing_monitor: diagnosis input', {})
     lat = np.asarray(listener.latencies)
+    arr = np.asarray(listener.arrival_latencies)
     ana = np.asarray(listener.analysis_ms)
     expected_windows = listener.blocks * 1000 / 10000.0 / 0.5  # one window per 0.5 s of data
     return {
@@ -155,6 +163,9 @@ def _run(listener: Listener, speedup: float, seconds: float,
         'cpu_percent': 100.0 * cpu / wall,
         'latency_p50_ms': float(np.percentile(lat, 50)) if lat.size else float('nan'),
         'latency_p99_ms': float(np.percentile(lat, 99)) if lat.size else float('nan'),
+        'arrival_p50_ms': float(np.percentile(arr, 50)) if arr.size else float('nan'),
+        'arrival_p99_ms': float(np.percentile(arr, 99)) if arr.size else float('nan'),
+        'latency_max_ms': float(lat.max()) if lat.size else float('nan'),
         'analysis_p50_ms': float(np.percentile(ana, 50)) if ana.size else float('nan'),
         'analysis_p99_ms': float(np.percentile(ana, 99)) if ana.size else float('nan'),
         'windows': listener.windows,
@@ -209,8 +220,10 @@ def main() -> int:
     try:
         rt = _run(listener, 1.0, args.seconds)
         print(f'real time: node set CPU {rt["cpu_percent"]:.1f} % of one core, latency p50 '
-              f'{rt["latency_p50_ms"]:.1f} ms, p99 {rt["latency_p99_ms"]:.1f} ms over '
-              f'{rt["windows"]} windows (of which envelope analysis p50 '
+              f'{rt["latency_p50_ms"]:.1f} ms, p99 {rt["latency_p99_ms"]:.1f} ms, max '
+              f'{rt["latency_max_ms"]:.1f} ms over {rt["windows"]} windows, block publication '
+              f'to diagnosis publication (as received here: p50 {rt["arrival_p50_ms"]:.1f} ms, '
+              f'p99 {rt["arrival_p99_ms"]:.1f} ms; envelope analysis p50 '
               f'{rt["analysis_p50_ms"]:.1f} ms, p99 {rt["analysis_p99_ms"]:.1f} ms), lost blocks '
               f'{rt["lost_blocks"]}', flush=True)
         best = 1.0 if rt['lost_blocks'] == 0 else 0.0
