@@ -3,7 +3,8 @@
 Run: ``python benchmarks/analysis.py`` (``taskset -c 0`` pins it to one core).
 Prints the figures, then one JSON line ``{"window_ms": ..., "record_ms": ...}``:
 the median time of ``analyze_window`` + ``diagnose`` for one 1 s window of four
-channels at 10 kHz (kurtogram included), and for a whole 10 s, 12 kHz CWRU
+channels at 10 kHz (kurtogram included), and of that plus the shaft-speed
+refinement for a whole 10 s, 12 kHz CWRU
 record (drive-end channel of record 132 from ../shared/data, or a synthetic
 record of the same size when the data folder is absent).
 """
@@ -20,6 +21,8 @@ import numpy as np
 
 from bearing_monitor.core.analysis import analyze_window, diagnose
 from bearing_monitor.core.bearing import bearing_preset
+from bearing_monitor.core.spectra import amplitude_spectrum
+from bearing_monitor.core.speed import estimate_shaft_speed
 
 DATA = pathlib.Path(__file__).resolve().parents[1] / '..' / 'shared' / 'data'
 
@@ -76,8 +79,12 @@ def main() -> int:
     g6205 = bearing_preset('6205')
 
     def record():
+        # what `bearing-monitor analyze` does with a file: analysis, speed refinement
+        # from the whole-record spectrum, diagnosis
         wa = analyze_window(rec[None], fs_hz=12000.0, channel_names=['DE'], units='g')
-        return diagnose(wa, bearing=g6205, shaft_hz=shaft)
+        df, amp = amplitude_spectrum(rec[:wa.channels[0].n_samples], fs_hz=12000.0)
+        speed = estimate_shaft_speed(amp, df, shaft)
+        return diagnose(wa, bearing=g6205, shaft_hz=speed.shaft_hz)
 
     record_ms, d = timed(record, 15)
     print(f'record: {source}: {record_ms:.2f} ms median of 15 (result {d.fault})')

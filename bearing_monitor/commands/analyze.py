@@ -7,6 +7,12 @@ printed result is the bearing with the most confident fault call (or, when
 none is called, the most confident abstention); every channel's own result
 is under ``channels``.
 
+The shaft speed (``--rpm`` or the file's) is first refined from the shaft
+harmonics of the record's spectrum (:mod:`bearing_monitor.core.speed`) when
+they are clear, unless ``--fixed-speed``: a nominal speed a few per cent off
+would move every fault comb out of its slip range. Each channel entry shows
+the given and the estimated speed under ``shaft_speed``.
+
 A bag is run through the node chain's offline twin
 (:func:`bearing_monitor.core.streaming.run_stream`: the envelope node's
 windows, the diagnosis node's per-window diagnosis and hysteresis, with the
@@ -18,6 +24,7 @@ bearing's final ``decision``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import pathlib
@@ -27,6 +34,8 @@ import numpy as np
 from bearing_monitor.core.analysis import (AnalysisConfig, Diagnosis, WindowAnalysis,
                                            analyze_window, diagnose)
 from bearing_monitor.core.bearing import PRESETS, bearing_preset
+from bearing_monitor.core.spectra import amplitude_spectrum
+from bearing_monitor.core.speed import SpeedEstimate, estimate_shaft_speed
 from bearing_monitor.errors import InputError
 from bearing_monitor.recording import UNITS, Recording, load_recording
 
@@ -47,6 +56,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--units', choices=UNITS, default=None,
                         help="units of the samples, replacing the file's (a .wav or bare "
                              'array has none: with it, ISO velocity is computed)')
+    parser.add_argument('--fixed-speed', action='store_true',
+                        help='use the shaft speed as given (by --rpm or the file); by default '
+                             'a file (not a bag) has it refined within 5 %% from the shaft '
+                             'harmonics of its spectrum when 1x and at least 5 of 1x-8x '
+                             'stand out')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--report', default=None, metavar='DIR',
                         help='write PNGs (signal, spectrum, kurtogram, envelope spectrum)')
@@ -80,19 +94,52 @@ def _subset(analysis: WindowAnalysis, names: list[str]) -> WindowAnalysis:
     return WindowAnalysis(channels=tuple(c for c in analysis.channels if c.name in names))
 
 
-def analyze_recording(rec: Recording, *, config: AnalysisConfig = AnalysisConfig()
-                      ) -> tuple[Diagnosis, WindowAnalysis, dict[str, Diagnosis]]:
+def refine_speed(rec: Recording, analysis: WindowAnalysis) -> SpeedEstimate:
+    """The recording's shaft speed refined from the shaft harmonics of its channels.
+
+    Each channel that passed the sensor checks gets a whole-record amplitude
+    spectrum (0.1 Hz bins for 10 s) and :func:`estimate_shaft_speed` around
+    ``rec.shaft_hz``; the channel whose comb has the most significant
+    harmonics wins. Without a qualifying comb the given speed stands.
+    """
+    best = SpeedEstimate(float(rec.shaft_hz), None, 0, 0)
+    for i, ch in enumerate(analysis.channels):
+        if ch.sensor_status != 'ok':
+            continue
+        df, amp = amplitude_spectrum(rec.data[i, :ch.n_samples], fs_hz=rec.fs_hz)
+        est = estimate_shaft_speed(amp, df, float(rec.shaft_hz))
+        if est.estimated_hz is not None and (best.estimated_hz is None
+                                             or est.harmonics > best.harmonics):
+            best = est
+    return best
+
+
+def analyze_recording(rec: Recording, *, config: AnalysisConfig = AnalysisConfig(),
+                      fixed_speed: bool = False
+                      ) -> tuple[Diagnosis, WindowAnalysis, dict[str, Diagnosis], SpeedEstimate]:
     """Analyse a whole recording and diagnose each of its bearings.
+
+    Parameters
+    ----------
+    rec : Recording
+    config : AnalysisConfig
+    fixed_speed : bool
+        Diagnose at ``rec.shaft_hz`` as given; by default it is refined by
+        :func:`refine_speed` first (a nominal speed a few per cent off
+        moves every fault comb out of its slip range).
 
     Returns
     -------
     best : Diagnosis
         The bearing with the most confident fault call (or abstention), its
-        ``channels`` holding every channel of the recording.
+        ``channels`` holding every channel of the recording, each with a
+        ``shaft_speed`` entry (:meth:`SpeedEstimate.as_dict`).
     analysis : WindowAnalysis
         All channels.
     per_bearing : dict
         Diagnosis of each bearing group.
+    speed : SpeedEstimate
+        The speed used is ``speed.shaft_hz``.
 
     Raises
     ------
@@ -120,12 +167,14 @@ def analyze_recording(rec: Recording, *, config: AnalysisConfig = AnalysisConfig
         _check_resolvable(rec.source, rec.fs_hz, rec.shaft_hz, geoms[name])
     analysis = analyze_window(rec.data, fs_hz=rec.fs_hz, channel_names=rec.channel_names,
                               config=config, units=rec.units)
+    speed = (SpeedEstimate(float(rec.shaft_hz), None, 0, 0) if fixed_speed
+             else refine_speed(rec, analysis))
     per: dict[str, Diagnosis] = {}
     for name, spec in groups.items():
         chans = [c for c in spec['channels'] if c in rec.channel_names]
         if chans:
             per[name] = diagnose(_subset(analysis, chans), bearing=geoms[name],
-                                 shaft_hz=rec.shaft_hz)
+                                 shaft_hz=speed.shaft_hz)
     if not per:
         msg = f'{rec.source}: no channel belongs to a bearing ({groups})'
         raise InputError(msg)
@@ -137,11 +186,12 @@ def analyze_recording(rec: Recording, *, config: AnalysisConfig = AnalysisConfig
     channels = {}
     for name, diag in per.items():
         for ch, entry in diag.channels.items():
-            channels[ch] = dict(entry, bearing=name, preset=geoms[name].name)
+            channels[ch] = dict(entry, bearing=name, preset=geoms[name].name,
+                                shaft_speed=speed.as_dict())
     best = Diagnosis(best.fault, best.frequency_hz, best.confidence, best.shaft_hz,
                      best.band_hz, dict(best.severity, bearing=best_name), best.sensor_status,
                      best.evidence, channels)
-    return best, analysis, per
+    return best, analysis, per, speed
 
 
 def _write_report(out: pathlib.Path, rec: Recording, analysis: WindowAnalysis,
@@ -417,7 +467,8 @@ def run(args: argparse.Namespace) -> int:
         if args.report:
             rec = load_recording(args.path, rpm=args.rpm, bearing=args.bearing,
                                  channel=args.channel)
-            _, analysis, per = analyze_recording(rec)
+            # the report shows the bag's chain, at the bag's speed
+            _, analysis, per, _ = analyze_recording(rec, fixed_speed=True)
             _write_report(pathlib.Path(args.report), rec, analysis, per)
         if args.json:
             print(json.dumps(verdict))
@@ -426,14 +477,17 @@ def run(args: argparse.Namespace) -> int:
         return 0
     rec = load_recording(args.path, fs_hz=args.fs, rpm=args.rpm, bearing=args.bearing,
                          channel=args.channel, units=args.units)
-    best, analysis, per = analyze_recording(rec)
+    best, analysis, per, speed = analyze_recording(rec, fixed_speed=args.fixed_speed)
+    rec = dataclasses.replace(rec, shaft_hz=speed.shaft_hz)
     if args.report:
         _write_report(pathlib.Path(args.report), rec, analysis, per)
     if args.json:
         print(json.dumps(best.to_json_dict()))
         return 0
     print(f'{rec.source}: {rec.data.shape[0]} channel(s), {rec.data.shape[1]} samples at '
-          f'{rec.fs_hz:g} Hz, shaft {rec.shaft_hz:.3f} Hz')
+          f'{rec.fs_hz:g} Hz, shaft {rec.shaft_hz:.3f} Hz' + (
+              f' (from {speed.harmonics} of {speed.searched} shaft harmonics; given '
+              f'{speed.given_hz:.3f} Hz)' if speed.estimated_hz is not None else ''))
     for name, diag in per.items():
         print(f'  bearing {name}: {diag.fault} at {_fmt(diag.frequency_hz, ".2f")} Hz, '
               f'confidence {diag.confidence:.2f}')
