@@ -513,3 +513,33 @@ def test_demo_rejects_a_seed_out_of_range(ros_domain: int) -> None:
         assert out.stderr.strip().splitlines() == [
             f'bearing-monitor demo: --seed must be in [0, 2147483647] (got {seed})']
         assert out.stdout == ''
+
+
+_FAULTS_SCRIPT = r'''
+import resource, sys
+import numpy as np
+from bearing_monitor.core.analysis import analyze_window
+if sys.argv[1] == "keep":
+    from bearing_monitor.nodes.common import keep_heap
+    assert keep_heap()
+x = np.random.default_rng(0).standard_normal((4, 10000))
+for _ in range(3):
+    analyze_window(x, fs_hz=10000.0, channel_names=["a", "b", "c", "d"])
+r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(10):
+    analyze_window(x, fs_hz=10000.0, channel_names=["a", "b", "c", "d"])
+print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0)
+'''
+
+
+@pytest.mark.timeout(120)
+def test_keep_heap_stops_the_page_faults_of_each_window():
+    """Nodes call keep_heap() at start: repeated windows then reuse the heap's pages."""
+    faults = {}
+    for mode in ('default', 'keep'):
+        out = subprocess.run([sys.executable, '-c', _FAULTS_SCRIPT, mode], capture_output=True,
+                             text=True, timeout=100, check=True)
+        faults[mode] = int(out.stdout.split()[-1])
+    # glibc maps and unmaps the window's arrays: hundreds of faults per window
+    assert faults['default'] > 1000, faults
+    assert faults['keep'] < faults['default'] / 10, faults

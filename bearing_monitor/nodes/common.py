@@ -265,7 +265,36 @@ def ros_init(args: list[str] | None = None) -> None:
             msg = (f'params file {path!r} must map node names to ros__parameters '
                    f'(got {type(content).__name__})')
             raise ConfigError(msg)
+    keep_heap()
     rclpy.init(args=args)
+
+
+#: glibc mallopt parameters (malloc.h).
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+
+
+def keep_heap() -> bool:
+    """Keep freed memory in the process heap instead of returning it to the kernel.
+
+    An analysis window allocates a few MB of numpy arrays and frees them.
+    glibc serves blocks that size with mmap and unmaps them on free, so the
+    next window page-faults every page back in: about 1500 faults and
+    several ms per window on a virtual machine. Raising the mmap and trim
+    thresholds (32 MB and 256 MB) makes the heap keep those pages: 0 faults
+    in steady state. Heap growth is bounded by the largest window. A no-op
+    returning False where the C library is not glibc.
+    """
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library('c')
+    try:
+        libc = ctypes.CDLL(name)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError, TypeError):
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, 32 * 1024 * 1024)
+                and mallopt(_M_TRIM_THRESHOLD, 256 * 1024 * 1024))
 
 
 def startup_error_line(prog: str, exc: BaseException) -> str:
