@@ -66,11 +66,13 @@ def run(args: argparse.Namespace) -> int:
     from std_msgs.msg import Float32MultiArray, String
 
     from bearing_monitor import msgs
+    from bearing_monitor.nodes.common import keep_heap
     from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
     from bearing_monitor.nodes.envelope_node import EnvelopeNode
     from bearing_monitor.nodes.simulator_node import SimulatorNode
 
     out = sys.stderr if args.json else sys.stdout
+    keep_heap()
     rclpy.init(args=[])
     executor = SingleThreadedExecutor()
     nodes: list = []
