@@ -25,6 +25,7 @@ import pathlib
 import re
 import warnings
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -88,6 +89,19 @@ def _positive_or_none(name: str, value: float | None) -> float | None:
     return v
 
 
+def _mat_vector(path: pathlib.Path, key: str, value: Any) -> npt.NDArray[np.float64]:
+    """A MATLAB variable as a real float vector (a column or a row, nothing else)."""
+    arr = np.asarray(value)
+    if arr.dtype.kind not in 'biuf':
+        kind = 'complex' if arr.dtype.kind == 'c' else f'not numeric ({arr.dtype})'
+        msg = f'{path}: {key} is {kind}: real samples are needed'
+        raise InputError(msg)
+    if arr.ndim > 2 or (arr.ndim == 2 and min(arr.shape) > 1):
+        msg = f'{path}: {key} must be a vector (got shape {arr.shape})'
+        raise InputError(msg)
+    return arr.astype(np.float64).ravel()
+
+
 def _load_mat(path: pathlib.Path, channel: str | None) -> tuple[npt.NDArray[np.float64],
                                                                 tuple[str, ...], float | None,
                                                                 dict]:
@@ -100,12 +114,22 @@ def _load_mat(path: pathlib.Path, channel: str | None) -> tuple[npt.NDArray[np.f
         raise InputError(msg) from None
     found: dict[str, npt.NDArray[np.float64]] = {}
     rpm = None
+    records: dict[str, set[str]] = {}
     for key, value in mat.items():
         m = re.fullmatch(r'X(\d+)_(DE|FE|BA)_time', key)
         if m:
-            found[m.group(2)] = np.asarray(value, dtype=np.float64).ravel()
+            records.setdefault(m.group(2), set()).add(m.group(1))
+            found[m.group(2)] = _mat_vector(path, key, value)
         elif re.fullmatch(r'X\d+RPM', key):
-            rpm = float(np.asarray(value).ravel()[0])
+            rpm_values = _mat_vector(path, key, value)
+            if rpm_values.size != 1:
+                msg = f'{path}: {key} must hold one speed (got {rpm_values.size} values)'
+                raise InputError(msg)
+            rpm = float(rpm_values[0])
+    several = {c: sorted(r) for c, r in records.items() if len(r) > 1}
+    if several:
+        msg = f'{path}: several records in one file {several}: which one is meant is unclear'
+        raise InputError(msg)
     if not found:
         msg = f'{path}: no X<rec>_DE_time / _FE_time variable (has {sorted(mat)})'
         raise InputError(msg)
@@ -113,7 +137,7 @@ def _load_mat(path: pathlib.Path, channel: str | None) -> tuple[npt.NDArray[np.f
         wants = tuple(c for c in ('DE', 'FE', 'BA') if c in found)
         lengths = {c: found[c].size for c in wants}
         if len(set(lengths.values())) != 1:
-            msg = f'{path}: channels of different lengths {lengths}; take one with --channel'
+            msg = f'{path}: channels of different lengths {lengths}; take one with --channels'
             raise InputError(msg)
     else:
         wants = ((channel or 'DE').upper(),)
@@ -223,6 +247,19 @@ def _npz_samples(path: pathlib.Path, arrays: dict[str, np.ndarray]
     return np.vstack([arrays[k] for k in samples]), meta
 
 
+def _npz_number(path: pathlib.Path, meta: dict[str, np.ndarray], key: str) -> float:
+    """A scalar metadata entry of an ``.npz`` (fs_hz, shaft_hz, rpm), finite and > 0."""
+    arr = np.asarray(meta[key])
+    if arr.size != 1 or arr.dtype.kind not in 'biuf':
+        msg = f'{path}: {key} must be one real number (got {arr.dtype} of shape {arr.shape})'
+        raise InputError(msg)
+    v = float(arr.ravel()[0])
+    if not math.isfinite(v) or v <= 0:
+        msg = f'{path}: {key} must be finite and > 0 (got {v!r})'
+        raise InputError(msg)
+    return v
+
+
 def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
                    rpm: float | None = None, bearing: str | None = None,
                    channel: str | None = None, units: str | None = None) -> Recording:
@@ -314,8 +351,11 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
     elif ext == '.wav':
         import scipy.io.wavfile
         try:
-            rate, raw = scipy.io.wavfile.read(str(p))
-        except (ValueError, OSError) as exc:
+            with warnings.catch_warnings():
+                # scipy only warns on a truncated file (WavFileWarning): refuse it
+                warnings.simplefilter('error', scipy.io.wavfile.WavFileWarning)
+                rate, raw = scipy.io.wavfile.read(str(p))
+        except (ValueError, OSError, scipy.io.wavfile.WavFileWarning) as exc:
             msg = f'{p}: not a readable WAV file ({exc})'
             raise InputError(msg) from None
         arr = np.asarray(raw)
@@ -330,8 +370,8 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
     elif ext in ('.npy', '.npz'):
         try:
             loaded = np.load(p, allow_pickle=False)
-        except (ValueError, OSError) as exc:
-            msg = f'{p}: not a readable NumPy file ({exc})'
+        except (ValueError, OSError, EOFError) as exc:
+            msg = f'{p}: not a readable NumPy file ({exc or "empty file"})'
             raise InputError(msg) from None
         meta: dict = {}
         if isinstance(loaded, np.ndarray):
@@ -340,8 +380,12 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
             with loaded:
                 arrays = {k: loaded[k] for k in loaded.keys()}
             arr, meta = _npz_samples(p, arrays)
-        if not np.issubdtype(arr.dtype, np.number) or arr.ndim not in (1, 2):
-            msg = f'{p}: need a 1-D or 2-D numeric array (got {arr.dtype} {arr.shape})'
+        if arr.dtype.kind not in 'biuf' or arr.ndim not in (1, 2):
+            kind = ' (complex samples are not supported)' if arr.dtype.kind == 'c' else ''
+            msg = f'{p}: need a 1-D or 2-D real array (got {arr.dtype} {arr.shape}){kind}'
+            raise InputError(msg)
+        if arr.size == 0:
+            msg = f'{p}: the array holds no samples (shape {arr.shape})'
             raise InputError(msg)
         arr = np.atleast_2d(arr.astype(np.float64))
         if arr.shape[0] > arr.shape[1]:
@@ -351,14 +395,14 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
             if 'channel_names' in meta else default
         data, names = _pick(arr, names_meta if len(names_meta) == arr.shape[0] else default,
                             channel, p)
-        fs = fs_hz or (float(meta['fs_hz']) if 'fs_hz' in meta else None)
+        fs = fs_hz or (_npz_number(p, meta, 'fs_hz') if 'fs_hz' in meta else None)
         if fs is None:
             msg = f'{p}: the array does not give the sample rate: pass --fs HZ'
             raise InputError(msg)
         if 'shaft_hz' in meta:
-            shaft = float(meta['shaft_hz'])
+            shaft = _npz_number(p, meta, 'shaft_hz')
         elif 'rpm' in meta:
-            shaft = float(meta['rpm']) / 60.0
+            shaft = _npz_number(p, meta, 'rpm') / 60.0
         units = str(meta['units']) if 'units' in meta else 'unknown'
     else:
         msg = (f'{p}: unknown file type {ext!r} (use .mat, .csv, .txt, .wav, .npy, .npz, '

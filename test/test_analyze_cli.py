@@ -258,3 +258,55 @@ def test_npz_with_several_arrays(capsys, tmp_path, signal):
     np.savez(bad, a=signal[0], b=signal[1][:100], fs_hz=FS)
     code, _, err = run(capsys, bad, '--rpm', 1500, '--bearing', '6206')
     assert code == 2 and "'a': (20000,), 'b': (100,)" in err and err.count('\n') == 1
+
+
+def _bad_files(tmp_path):
+    rng = np.random.default_rng(7)
+    (tmp_path / 'empty.npy').write_bytes(b'')
+    np.save(tmp_path / 'zero.npy', np.zeros(0))
+    np.save(tmp_path / 'complex.npy', rng.standard_normal(24000) + 1j)
+    np.savez(tmp_path / 'fs_array.npz', data=rng.standard_normal((2, 24000)),
+             fs_hz=np.array([12000.0, 1.0]))
+    np.savez(tmp_path / 'fs_text.npz', data=rng.standard_normal((2, 24000)), fs_hz='abc')
+    scipy.io.savemat(tmp_path / 'matrix.mat', {'X999_DE_time': rng.standard_normal((60000, 2)),
+                                               'X999RPM': 1750})
+    scipy.io.savemat(tmp_path / 'complex.mat',
+                     {'X999_DE_time': rng.standard_normal((60000, 1)) + 1j, 'X999RPM': 1750})
+    scipy.io.savemat(tmp_path / 'two_records.mat',
+                     {'X999_DE_time': rng.standard_normal((60000, 1)),
+                      'X998_DE_time': rng.standard_normal((60000, 1)), 'X999RPM': 1750})
+    scipy.io.savemat(tmp_path / 'two_speeds.mat', {'X999_DE_time': rng.standard_normal((60000, 1)),
+                                                   'X999RPM': np.array([1750, 1760])})
+    scipy.io.wavfile.write(tmp_path / 'whole.wav', 12000,
+                           (rng.standard_normal(120000) * 1000).astype(np.int16))
+    (tmp_path / 'truncated.wav').write_bytes((tmp_path / 'whole.wav').read_bytes()[:100000])
+
+
+@pytest.mark.parametrize('name, needle', [
+    ('empty.npy', 'not a readable NumPy file'),
+    ('zero.npy', 'the array holds no samples (shape (0,))'),
+    ('complex.npy', 'complex samples are not supported'),
+    ('fs_array.npz', 'fs_hz must be one real number (got float64 of shape (2,))'),
+    ('fs_text.npz', 'fs_hz must be one real number'),
+    ('matrix.mat', 'X999_DE_time must be a vector (got shape (60000, 2))'),
+    ('complex.mat', 'X999_DE_time is complex: real samples are needed'),
+    ('two_records.mat', "several records in one file {'DE': ['998', '999']}"),
+    ('two_speeds.mat', 'X999RPM must hold one speed (got 2 values)'),
+    ('truncated.wav', 'not a readable WAV file (Reached EOF prematurely'),
+])
+def test_malformed_files_exit_2_naming_the_problem(capsys, tmp_path, name, needle):
+    """No traceback and no plausible answer from a file that cannot be read as samples."""
+    _bad_files(tmp_path)
+    code, out, err = run(capsys, tmp_path / name, '--rpm', 1750, '--bearing', '6205')
+    assert code == 2 and out == ''
+    assert err.count('\n') == 1 and needle in err and name in err
+
+
+def test_a_speed_whose_fault_lines_fall_below_the_envelope_bins_is_refused(capsys, shared_data):
+    """107 at '--rpm 30' (a typo for 1750?) would read 'none' for want of resolution."""
+    code, _, err = run(capsys, shared_data / 'cwru' / '107.mat', '--rpm', 30)
+    assert code == 2 and err.count('\n') == 1
+    assert 'at 30 rpm the BPFO of bearing 6205 is 1.79 Hz, below the 25 Hz' in err
+    # 6205 BPFO = 3.5848 f_r reaches 25 Hz at 418 rpm
+    assert run(capsys, shared_data / 'cwru' / '107.mat', '--rpm', 400)[0] == 2
+    assert run(capsys, shared_data / 'cwru' / '107.mat', '--rpm', 450)[0] == 0

@@ -192,9 +192,25 @@ def test_cli_bad_input_is_one_line_exit_2(tmp_path: pathlib.Path) -> None:
     assert result.stderr.strip().splitlines() == [
         f'bearing-monitor bag: {tmp_path / "missing"}: no such bag (folder or .mcap file)']
     result = _cli('play', str(SAMPLES / 'healthy'), '--rate', '0')
-    assert result.returncode == 2 and '--rate must be a positive number (got 0.0)' in result.stderr
+    assert result.returncode == 2 and '--rate must be in [0.001, 1000] (got 0.0)' in result.stderr
+    # values that would make a command run for ever are refused too
+    result = _cli('play', str(SAMPLES / 'healthy'), '--rate', '1e-9')
+    assert result.returncode == 2 and '--rate must be in [0.001, 1000]' in result.stderr
+    result = _cli('play', str(SAMPLES / 'healthy'), '--delay', '1e9')
+    assert result.returncode == 2 and '--delay must be in [0, 3600] seconds' in result.stderr
+    result = _cli('play', str(SAMPLES / 'healthy'), '--topics', '/nope')
+    assert result.returncode == 2 and 'no topic /nope in the bag (it has /bearing/accel' in \
+        result.stderr
     result = _cli('record', str(tmp_path / 'r'), '--duration', '-1')
-    assert result.returncode == 2 and '--duration must be positive (got -1.0)' in result.stderr
+    assert result.returncode == 2
+    assert '--duration must be a finite number of seconds > 0 (got -1.0)' in result.stderr
+    result = _cli('record', str(tmp_path / 'r'), '--duration', 'inf')
+    assert result.returncode == 2 and '(got inf)' in result.stderr
+    result = _cli('record', str(tmp_path / 'r'), '--topics', '/a//b', '--duration', '1')
+    assert result.returncode == 2
+    assert "'/a//b' is not a valid topic name (topic name must not contain repeated '/')" in \
+        result.stderr
+    assert not (tmp_path / 'r').exists()  # checked before the bag folder is made
     result = _cli('record', str(SAMPLES / 'healthy'), '--duration', '1')
     assert result.returncode == 2
     assert 'exists already and is not an empty folder; not overwriting' in result.stderr
@@ -205,7 +221,7 @@ def test_cli_bad_input_is_one_line_exit_2(tmp_path: pathlib.Path) -> None:
     (damaged / 'damaged_0.mcap').write_bytes(data[:len(data) // 2])
     result = _cli('play', str(damaged))
     assert result.returncode == 2
-    assert f'run `bearing-monitor bag repair {damaged}` first' in result.stderr
+    assert f'`bearing-monitor bag repair {damaged}` keeps the intact part' in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
     result = _cli('bag', 'info', str(damaged))
     assert result.returncode == 1  # damaged, but everything readable is printed
@@ -581,3 +597,43 @@ def test_analyze_bag_rejects_a_speed_its_sample_rate_cannot_resolve(capsys) -> N
     assert 'need fs > 27111 Hz' in err
     assert cli.main(['analyze', str(SAMPLES / 'healthy'), '--rpm', '1e6']) == 2
     assert '--rpm must be a finite speed in (0, 100000]' in capsys.readouterr().err
+
+
+@pytest.mark.timeout(120)
+def test_a_bag_shorter_than_the_hysteresis_says_too_short(tmp_path: pathlib.Path,
+                                                          shared_data: pathlib.Path) -> None:
+    """1.5 s of CWRU 107 (inner race): 2 windows, the nodes need 3 to declare anything."""
+    import numpy as np
+    import scipy.io
+
+    x = scipy.io.loadmat(str(shared_data / 'cwru' / '107.mat'))['X107_DE_time'].ravel()
+    np.savez(tmp_path / 'short.npz', data=x[:18000], fs_hz=12000.0, rpm=1748.0, units='g')
+    assert _cli('import', str(tmp_path / 'short.npz'), str(tmp_path / 'short'),
+                '--bearing', '6205').returncode == 0
+    result = _cli('analyze', str(tmp_path / 'short'), '--json')
+    verdict = json.loads(result.stdout)
+    assert verdict['fault'] == 'none' and verdict['sensor_status'] == 'too_short'
+    text = _cli('analyze', str(tmp_path / 'short')).stdout
+    assert 'only 2 window(s): the nodes declare a fault after 3 consecutive windows' in text
+    # long enough, the same record is declared
+    np.savez(tmp_path / 'long.npz', data=x[:60000], fs_hz=12000.0, rpm=1748.0, units='g')
+    assert _cli('import', str(tmp_path / 'long.npz'), str(tmp_path / 'long'),
+                '--bearing', '6205').returncode == 0
+    verdict = json.loads(_cli('analyze', str(tmp_path / 'long'), '--json').stdout)
+    assert verdict['fault'] == 'inner_race' and verdict['sensor_status'] == 'ok'
+
+
+@pytest.mark.timeout(60)
+def test_import_of_non_finite_samples_leaves_no_bag(tmp_path: pathlib.Path) -> None:
+    import numpy as np
+
+    x = np.random.default_rng(3).standard_normal(24000)
+    x[500] = np.nan
+    np.save(tmp_path / 'nan.npy', x)
+    result = _cli('import', str(tmp_path / 'nan.npy'), str(tmp_path / 'out'), '--fs', '12000',
+                  '--rpm', '1750', '--bearing', '6205', '--units', 'g')
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"bearing-monitor import: {tmp_path / 'nan.npy'}: 1 non-finite sample(s), the first in "
+        "channel '0' at sample 500 (nan): a bag block may not carry NaN or Inf"]
+    assert not (tmp_path / 'out').exists()

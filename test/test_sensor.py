@@ -107,3 +107,12 @@ def test_resolution_decides_too_short():
 def test_config_rejects_bad_values(field, value, text):
     with pytest.raises(ValueError, match=text):
         SensorCheckConfig(**{field: value})
+
+
+def test_samples_whose_powers_overflow_are_not_finite():
+    """1e300 m/s^2 is no sensor reading: its square is Inf, so it is rejected as such."""
+    x = noise() * 1e300
+    with np.errstate(all='raise'):  # no overflow may happen on the way
+        c = check_sensor(x, fs_hz=10000.0)
+    assert c.status == 'nan' and 'overflow' in c.detail and '1e+75' in c.detail
+    assert check_sensor(noise() * 1e70, fs_hz=10000.0).ok

@@ -575,8 +575,17 @@ def _fail_on_problems(bag: Bag) -> None:
     if bag.problems:
         first = bag.problems[0]
         more = f' (and {len(bag.problems) - 1} more problem(s))' if len(bag.problems) > 1 else ''
-        msg = (f'{first}{more}; `bearing-monitor bag repair {bag.path}` keeps the intact part')
+        msg = f'{first}{more}; {repair_hint(bag.path)}'
         raise InputError(msg)
+
+
+def repair_hint(path: str | pathlib.Path) -> str:
+    """How to recover a damaged bag at ``path`` (``bag repair`` takes a bag folder)."""
+    p = pathlib.Path(path)
+    if p.is_file():
+        return (f'`bearing-monitor bag repair` keeps the intact part of a bag folder: put '
+                f'{p.name} in a folder of its own and repair that folder')
+    return f'`bearing-monitor bag repair {p}` keeps the intact part'
 
 
 def read_stream(path: str | os.PathLike, *, strict: bool = True) -> BagStream:

@@ -31,8 +31,8 @@ import pathlib
 
 import numpy as np
 
-from bearing_monitor.core.analysis import (AnalysisConfig, Diagnosis, WindowAnalysis,
-                                           analyze_window, diagnose)
+from bearing_monitor.core.analysis import (AnalysisConfig, Diagnosis, DiagnosisConfig,
+                                           WindowAnalysis, analyze_window, diagnose)
 from bearing_monitor.core.bearing import PRESETS, bearing_preset
 from bearing_monitor.core.spectra import amplitude_spectrum
 from bearing_monitor.core.speed import SpeedEstimate, estimate_shaft_speed
@@ -54,8 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--channel', default=None, metavar='NAME',
                         help='DE|FE|BA for .mat, a column index for text, a name otherwise')
     parser.add_argument('--units', choices=UNITS, default=None,
-                        help="units of the samples, replacing the file's (a .wav or bare "
-                             'array has none: with it, ISO velocity is computed)')
+                        help="units of the samples, replacing the file's: .mat and "
+                             'delimited text are read as g (as the CWRU and IMS files are), '
+                             'a .wav or bare array has none; with units, ISO velocity is '
+                             'computed')
     parser.add_argument('--fixed-speed', action='store_true',
                         help='use the shaft speed as given (by --rpm or the file); by default '
                              'a file (not a bag) has it refined within 5 %% from the shaft '
@@ -87,6 +89,17 @@ def _check_resolvable(source: str, fs_hz: float, shaft_hz: float, geom) -> None:
                f'{geom.name} at {shaft_hz * 60.0:g} rpm (highest fault frequency '
                f'{top:.1f} Hz; need fs > {need:.0f} Hz, i.e. fs/2 above '
                f'{NYQUIST_MARGIN:g}x it): check the sample rate and --rpm')
+        raise InputError(msg)
+    # The diagnosis gives a family no evidence when its slip range is narrower
+    # than one envelope bin: below that every answer would be a silent 'none'.
+    df = 1.0 / AnalysisConfig().envelope_segment_s
+    low_name, low = min((('BPFO', ff.bpfo_hz), ('BPFI', ff.bpfi_hz),
+                         ('2xBSF', ff.two_bsf_hz)), key=lambda item: item[1])
+    floor = df / (2.0 * DiagnosisConfig().slip)
+    if low < floor:
+        msg = (f'{source}: at {shaft_hz * 60.0:g} rpm the {low_name} of bearing {geom.name} '
+               f'is {low:.3g} Hz, below the {floor:g} Hz that {df:g} Hz envelope bins can '
+               f'tell within the slip range: check --rpm')
         raise InputError(msg)
 
 
@@ -362,7 +375,7 @@ def analyze_bag(path: str | pathlib.Path, *, rpm: float | None = None,
         A damaged or empty bag, no rig metadata, an unknown channel or preset.
     """
     from bearing_monitor.bag.reader import read_stream
-    from bearing_monitor.core.streaming import RigInfo, run_stream
+    from bearing_monitor.core.streaming import RigInfo, TrackerConfig, run_stream
 
     stream = read_stream(path)
     rig = stream.rig.to_dict()
@@ -428,6 +441,9 @@ def analyze_bag(path: str | pathlib.Path, *, rpm: float | None = None,
     if last['fault'] != dec.fault:
         # The last window's lines are evidence only for the fault it shows.
         verdict['evidence'] = []
+    if dec.fault == 'none' and result.counters.windows < TrackerConfig().declare_windows:
+        # Fewer windows than the hysteresis needs: 'none' here is not a finding.
+        verdict['sensor_status'] = 'too_short'
     return _json_ready(verdict), result
 
 
@@ -445,11 +461,17 @@ def _json_ready(obj):
 
 
 def _print_bag(verdict: dict, result, path: str) -> None:
+    from bearing_monitor.core.streaming import TrackerConfig
+
     c = result.counters
     print(f'{path}: {c.windows} window(s) through the node chain, {c.lost_blocks} lost '
           f'block(s), shaft {verdict["shaft_hz"]:.3f} Hz')
     for b, d in result.final.items():
         print(f'  bearing {b}: {d.level}, {d.message}')
+    if verdict['sensor_status'] == 'too_short':
+        print(f'  only {c.windows} window(s): the nodes declare a fault after '
+              f'{TrackerConfig().declare_windows} consecutive windows, so none could be '
+              'declared (sensor_status too_short)')
     freq = verdict['frequency_hz']
     print(f'result: {verdict["fault"]}' + (f' at {freq:.2f} Hz' if freq else '')
           + f', confidence {verdict["confidence"]:.2f}')
@@ -485,7 +507,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(best.to_json_dict()))
         return 0
     print(f'{rec.source}: {rec.data.shape[0]} channel(s), {rec.data.shape[1]} samples at '
-          f'{rec.fs_hz:g} Hz, shaft {rec.shaft_hz:.3f} Hz' + (
+          f'{rec.fs_hz:g} Hz in {rec.units}, shaft {rec.shaft_hz:.3f} Hz' + (
               f' (from {speed.harmonics} of {speed.searched} shaft harmonics; given '
               f'{speed.given_hz:.3f} Hz)' if speed.estimated_hz is not None else ''))
     for name, diag in per.items():

@@ -68,8 +68,9 @@ def bag_summary(path: str) -> dict:
 def _print_info(s: dict) -> None:
     print(f'Bag:           {s["path"]}')
     print(f'Files:         {", ".join(s["files"]) or "(none)"}')
-    print(f'Format:        rosbag2 v{s["version"]} ({s["storage_identifier"]}), '
-          f'distro {s["ros_distro"]}')
+    version = f'v{s["version"]}' if s['version'] is not None else '(no metadata version)'
+    print(f'Format:        rosbag2 {version} ({s["storage_identifier"]}), '
+          f'distro {s["ros_distro"] or "(not recorded)"}')
     if s['start_ns'] is not None:
         start = datetime.datetime.fromtimestamp(s['start_ns'] / 1e9, datetime.timezone.utc)
         print(f'Start:         {start.isoformat()} ({s["start_ns"]} ns)')

@@ -16,9 +16,11 @@ import argparse
 import math
 import os
 import pathlib
-from typing import Sequence
+import shutil
+from typing import Any, Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from bearing_monitor.errors import ConfigError, InputError
 
@@ -101,7 +103,7 @@ def write_stream_bag(out: str | os.PathLike, data: np.ndarray, *, fs_hz: float,
         The bag folder.
     """
     from bearing_monitor import msgs
-    from bearing_monitor.bag.writer import BagWriter, qos_profile
+    from bearing_monitor.bag.writer import BagWriter
 
     data = np.asarray(data, dtype=np.float64)
     n_total = data.shape[1]
@@ -112,32 +114,58 @@ def write_stream_bag(out: str | os.PathLike, data: np.ndarray, *, fs_hz: float,
     if n_total < 1:
         msg = 'recording has no samples'
         raise InputError(msg)
+    bad = ~np.isfinite(data)
+    if bad.any():
+        ch, i = np.argwhere(bad)[0]
+        msg = (f'{int(bad.sum())} non-finite sample(s), the first in channel '
+               f'{channel_names[ch]!r} at sample {i} ({data[ch, i]}): a bag block may not '
+               'carry NaN or Inf')
+        raise InputError(msg)
     rig_msg = msgs.rig_to_msg(rig)
     truth_msg = msgs.truth_to_msg(truth) if truth is not None else None
+    writer = BagWriter(out, compression=compression)
+    try:
+        _write_blocks(writer, data, fs_hz=fs_hz, channel_names=channel_names, rig_msg=rig_msg,
+                      truth_msg=truth_msg, block=block, start_ns=start_ns)
+    except BaseException:
+        # nothing half-written may look like a bag: the folder is new (BagWriter
+        # refuses an existing one), so it goes
+        writer.close()
+        shutil.rmtree(out, ignore_errors=True)
+        raise
+    writer.close()
+    return pathlib.Path(out)
+
+
+def _write_blocks(bag: Any, data: npt.NDArray[np.float64], *, fs_hz: float,
+                  channel_names: Sequence[str], rig_msg: Any, truth_msg: Any, block: int,
+                  start_ns: int) -> None:
+    """The topics and messages of :func:`write_stream_bag` into an open BagWriter."""
+    from bearing_monitor import msgs
+    from bearing_monitor.bag.writer import qos_profile
+
+    n_total = data.shape[1]
     stream_qos = [qos_profile()]
     latched = [qos_profile(durability='transient_local')]
-    with BagWriter(out, compression=compression) as bag:
-        bag.add_topic(msgs.RIG_TOPIC, msgs.TOPIC_TYPES[msgs.RIG_TOPIC], qos_profiles=latched)
-        if truth_msg is not None:
-            bag.add_topic(msgs.TRUTH_TOPIC, msgs.TOPIC_TYPES[msgs.TRUTH_TOPIC],
-                          qos_profiles=stream_qos)
-        bag.add_topic(msgs.ACCEL_TOPIC, msgs.TOPIC_TYPES[msgs.ACCEL_TOPIC],
+    bag.add_topic(msgs.RIG_TOPIC, msgs.TOPIC_TYPES[msgs.RIG_TOPIC], qos_profiles=latched)
+    if truth_msg is not None:
+        bag.add_topic(msgs.TRUTH_TOPIC, msgs.TOPIC_TYPES[msgs.TRUTH_TOPIC],
                       qos_profiles=stream_qos)
-        next_meta_ns = start_ns
-        # The last block may be shorter: every sample of the recording is kept.
-        for k in range(-(-n_total // block)):
-            end = min((k + 1) * block, n_total)
-            stamp = start_ns + int(round((end - 1) / fs_hz * 1e9))
-            while next_meta_ns <= stamp:
-                bag.write(msgs.RIG_TOPIC, next_meta_ns, canonical_cdr(rig_msg))
-                if truth_msg is not None:
-                    bag.write(msgs.TRUTH_TOPIC, next_meta_ns, canonical_cdr(truth_msg))
-                next_meta_ns += 1_000_000_000
-            chunk = data[:, k * block:end]
-            accel = msgs.accel_to_msg(chunk, fs_hz=fs_hz, channel_names=channel_names, seq=k,
-                                      stamp_ns=stamp)
-            bag.write(msgs.ACCEL_TOPIC, stamp, canonical_cdr(accel))
-    return pathlib.Path(out)
+    bag.add_topic(msgs.ACCEL_TOPIC, msgs.TOPIC_TYPES[msgs.ACCEL_TOPIC], qos_profiles=stream_qos)
+    next_meta_ns = start_ns
+    # The last block may be shorter: every sample of the recording is kept.
+    for k in range(-(-n_total // block)):
+        end = min((k + 1) * block, n_total)
+        stamp = start_ns + int(round((end - 1) / fs_hz * 1e9))
+        while next_meta_ns <= stamp:
+            bag.write(msgs.RIG_TOPIC, next_meta_ns, canonical_cdr(rig_msg))
+            if truth_msg is not None:
+                bag.write(msgs.TRUTH_TOPIC, next_meta_ns, canonical_cdr(truth_msg))
+            next_meta_ns += 1_000_000_000
+        chunk = data[:, k * block:end]
+        accel = msgs.accel_to_msg(chunk, fs_hz=fs_hz, channel_names=channel_names, seq=k,
+                                  stamp_ns=stamp)
+        bag.write(msgs.ACCEL_TOPIC, stamp, canonical_cdr(accel))
 
 
 def canonical_cdr(msg) -> bytes:
@@ -187,8 +215,11 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(msg)
     rig = {'shaft_hz': rec.shaft_hz, 'sample_rate_hz': rec.fs_hz, 'channels': list(names),
            'units': 'm/s^2', 'bearings': bearings, 'source': os.path.basename(str(rec.source))}
-    out = write_stream_bag(args.out, data, fs_hz=rec.fs_hz, channel_names=names, rig=rig,
-                           block_samples=args.block_samples, compression=args.compression)
+    try:
+        out = write_stream_bag(args.out, data, fs_hz=rec.fs_hz, channel_names=names, rig=rig,
+                               block_samples=args.block_samples, compression=args.compression)
+    except InputError as exc:
+        raise InputError(f'{args.path}: {exc}') from None
     seconds = data.shape[1] / rec.fs_hz
     presets = ', '.join(f'{k}={v["preset"]}' for k, v in bearings.items())
     print(f'import: {args.path} -> {out}: {len(names)} channel(s) {",".join(names)}, '

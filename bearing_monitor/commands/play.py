@@ -24,7 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``bearing-monitor play``."""
     parser.add_argument('bag', metavar='BAG', help='bag folder (or .mcap file)')
     parser.add_argument('--rate', type=float, default=1.0, metavar='R',
-                        help='playback speed factor (default 1.0)')
+                        help='playback speed factor, 0.001..1000 (default 1.0)')
     parser.add_argument('--loop', action='store_true', help='play again and again until stopped')
     parser.add_argument('--clock', action='store_true',
                         help='publish /clock with the bag time (for use_sim_time)')
@@ -33,8 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--topics', nargs='+', metavar='TOPIC',
                         help='play only these topics (default: all)')
     parser.add_argument('--delay', type=float, default=1.0, metavar='S',
-                        help='wait S seconds after creating the publishers, so that '
-                             'subscribers discover them (default 1.0)')
+                        help='wait S seconds (0..3600) after creating the publishers, so '
+                             'that subscribers discover them (default 1.0)')
     parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
                         help='before playing, wait (up to 60 s) until N subscriptions in '
                              'all are matched to the played topics, e.g. 3 for the envelope '
@@ -58,22 +58,28 @@ def _qos(profile: dict | None):
                       durability=durability)
 
 
+#: Accepted --rate: a 4 s bag at the lowest rate still plays in about an hour.
+RATE_RANGE = (0.001, 1000.0)
+#: Longest --delay, s.
+MAX_DELAY_S = 3600.0
+
+
 def run(args: argparse.Namespace) -> int:
     """Play the bag (once, or until SIGINT with --loop); returns 0."""
-    if not (math.isfinite(args.rate) and args.rate > 0):
-        msg = f'--rate must be a positive number (got {args.rate})'
+    if not (math.isfinite(args.rate) and RATE_RANGE[0] <= args.rate <= RATE_RANGE[1]):
+        msg = f'--rate must be in [{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}] (got {args.rate})'
         raise ConfigError(msg)
     if not (math.isfinite(args.clock_hz) and args.clock_hz > 0):
         msg = f'--clock-hz must be positive (got {args.clock_hz})'
         raise ConfigError(msg)
-    if not (math.isfinite(args.delay) and args.delay >= 0):
-        msg = f'--delay must be >= 0 seconds (got {args.delay})'
+    if not (math.isfinite(args.delay) and 0 <= args.delay <= MAX_DELAY_S):
+        msg = f'--delay must be in [0, {MAX_DELAY_S:g}] seconds (got {args.delay})'
         raise ConfigError(msg)
     if args.wait_for_subscribers < 0:
         msg = f'--wait-for-subscribers must be >= 0 (got {args.wait_for_subscribers})'
         raise ConfigError(msg)
 
-    from bearing_monitor.bag.reader import open_bag
+    from bearing_monitor.bag.reader import open_bag, repair_hint
     from bearing_monitor.commands.record import _msg_class
 
     bag = open_bag(args.bag)
@@ -82,7 +88,12 @@ def run(args: argparse.Namespace) -> int:
     bag.scan()
     if bag.problems:
         more = f' (and {len(bag.problems) - 1} more)' if len(bag.problems) > 1 else ''
-        msg = (f'{bag.problems[0]}{more}; run `bearing-monitor bag repair {args.bag}` first')
+        msg = f'{bag.problems[0]}{more}; {repair_hint(args.bag)}'
+        raise InputError(msg)
+    missing = [t for t in args.topics or () if t not in bag.topics]
+    if missing:
+        msg = (f'{bag.path}: no topic {" ".join(missing)} in the bag (it has '
+               f'{" ".join(sorted(bag.topics)) or "none"})')
         raise InputError(msg)
     topics = {name: t for name, t in bag.topics.items()
               if t.message_count and (not args.topics or name in args.topics)}

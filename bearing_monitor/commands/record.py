@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
 import time
 
@@ -90,8 +91,9 @@ def run(args: argparse.Namespace) -> int:
     """Record until --duration elapsed or SIGINT/SIGTERM; returns 0."""
     for name in ('duration', 'split_duration', 'flush_interval'):
         value = getattr(args, name)
-        if value is not None and not value > 0:
-            msg = f'--{name.replace("_", "-")} must be positive (got {value})'
+        if value is not None and not (math.isfinite(value) and value > 0):
+            flag = name.replace('_', '-')
+            msg = f'--{flag} must be a finite number of seconds > 0 (got {value})'
             raise ConfigError(msg)
     topics = tuple(args.topics or DEFAULT_TOPICS)
     bad = [t for t in topics if not t.startswith('/')]
@@ -100,7 +102,18 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(msg)
 
     import rclpy
+    from rclpy.exceptions import InvalidTopicNameException
     from rclpy.signals import SignalHandlerOptions
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    # before the output folder exists: a bad name must not leave an empty bag behind
+    for topic in topics:
+        try:
+            validate_full_topic_name(topic)
+        except InvalidTopicNameException as exc:
+            why = str(exc).splitlines()[0].split(': ', 1)[-1].rstrip(':')
+            msg = f'--topics: {topic!r} is not a valid topic name ({why})'
+            raise ConfigError(msg) from None
 
     from bearing_monitor.bag.writer import BagWriter, type_definition
 

@@ -100,6 +100,10 @@ class SensorCheck:
         return self.status == 'ok'
 
 
+#: Largest sample magnitude analysed: the fourth power (kurtosis) stays finite.
+MAX_ABS_SAMPLE = 1e75
+
+
 def check_sensor(x: npt.ArrayLike, *, fs_hz: float,
                  config: SensorCheckConfig = SensorCheckConfig()) -> SensorCheck:
     """Validate one channel of samples.
@@ -127,6 +131,11 @@ def check_sensor(x: npt.ArrayLike, *, fs_hz: float,
     bad = ~np.isfinite(x)
     if bad.any():
         return SensorCheck('nan', f'{int(bad.sum())} of {n} samples are NaN or Inf')
+    peak = float(np.max(np.abs(x)))
+    if peak > MAX_ABS_SAMPLE:
+        # powers and spectra of such samples overflow to Inf: no sensor gives them
+        return SensorCheck('nan', f'samples up to {peak:.3g} overflow to Inf in their powers '
+                           f'(limit {MAX_ABS_SAMPLE:g})')
     d = np.diff(x)
     zero = float(np.mean(d == 0.0))
     ptp = float(x.max() - x.min())
