@@ -35,9 +35,16 @@ def _load(module: str):
     return importlib.import_module(f'bearing_monitor.commands.{module}')
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the house error format: one line on stderr, exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f'{self.prog}: {message} (see {self.prog} --help)\n')
+
+
 def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
     """Build the parser; only the command named in ``argv`` is imported."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog='bearing-monitor',
         description='Rolling-bearing condition monitoring (ROS 2 Jazzy).')
     parser.add_argument('--version', action='version', version=f'%(prog)s {__version__}')

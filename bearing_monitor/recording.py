@@ -295,6 +295,9 @@ def load_recording(path: str | pathlib.Path, *, fs_hz: float | None = None,
         Missing or unreadable file, unknown extension, missing sample
         rate, unknown channel, bad numbers, unknown bearing preset.
     """
+    if not str(path).strip():
+        msg = 'empty path: name a recording file or a bag folder'
+        raise InputError(msg)
     p = pathlib.Path(path)
     if units is not None and units not in UNITS:
         msg = f'--units must be one of {", ".join(UNITS)} (got {units!r})'

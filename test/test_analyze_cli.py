@@ -310,3 +310,18 @@ def test_a_speed_whose_fault_lines_fall_below_the_envelope_bins_is_refused(capsy
     # 6205 BPFO = 3.5848 f_r reaches 25 Hz at 418 rpm
     assert run(capsys, shared_data / 'cwru' / '107.mat', '--rpm', 400)[0] == 2
     assert run(capsys, shared_data / 'cwru' / '107.mat', '--rpm', 450)[0] == 0
+
+
+@pytest.mark.parametrize('argv, needle', [
+    (['analyze'], 'the following arguments are required: PATH'),
+    (['analyze', 'x.npy', '--bogus'], 'unrecognized arguments: --bogus'),
+    (['analyze', 'x.npy', '--rpm', 'fast'], "argument --rpm: invalid float value: 'fast'"),
+    (['analyze', ''], 'empty path: name a recording file or a bag folder'),
+])
+def test_usage_errors_are_one_line_exit_2(capsys, argv, needle):
+    try:
+        code = cli.main(argv)
+    except SystemExit as exc:  # argparse exits by itself
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and err.count('\n') == 1 and needle in err

@@ -37,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--model', choices=MODELS, default='contact',
                         help='simulator model (default contact)')
     parser.add_argument('--speedup', type=float, default=1.0,
-                        help='simulated seconds per wall-clock second (default 1)')
+                        help='simulated seconds per wall-clock second, 0.1..100 (default 1)')
     parser.add_argument('--seed', type=int, default=0,
                         help=f'simulator seed, 0..{SEED_MAX} (default 0)')
     parser.add_argument('--json', action='store_true',
