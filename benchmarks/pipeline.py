@@ -103,6 +103,9 @@ class Listener:
         self.latencies: list[float] = []
         self.arrival_latencies: list[float] = []
         self.analysis_ms: list[float] = []
+        self.status_published: dict[int, int] = {}
+        self.envelope_stage: list[float] = []
+        self.diagnosis_stage: list[float] = []
         self.windows = 0
         self.blocks = 0
         self.values: dict[str, dict[str, str]] = {}
@@ -122,9 +125,16 @@ class Listener:
         if t0 is not None:
             self.latencies.append(1e-6 * (info['source_timestamp'] - t0[1]))
             self.arrival_latencies.append(1e3 * (now - t0[0]))
+            t1 = self.status_published.get(f.stamp_ns)
+            if t1 is not None:
+                # the window's status is the envelope node's last message of it
+                self.envelope_stage.append(1e-6 * (t1 - t0[1]))
+                self.diagnosis_stage.append(1e-6 * (info['source_timestamp'] - t1))
 
-    def _on_status(self, m) -> None:
-        self.analysis_ms.append(float(json.loads(m.data).get('analysis_ms', 'nan')))
+    def _on_status(self, m, info) -> None:
+        status = json.loads(m.data)
+        self.analysis_ms.append(float(status.get('analysis_ms', 'nan')))
+        self.status_published[int(status.get('stamp_ns', -1))] = info['source_timestamp']
 
     def _on_diag(self, m) -> None:
         for s in m.status:
@@ -157,6 +167,11 @@ def _run(listener: Listener, speedup: float, seconds: float,
     lat = np.asarray(listener.latencies)
     arr = np.asarray(listener.arrival_latencies)
     ana = np.asarray(listener.analysis_ms)
+    env_stage = np.asarray(listener.envelope_stage)
+    dia_stage = np.asarray(listener.diagnosis_stage)
+
+    def pct(a: np.ndarray, q: float) -> float:
+        return float(np.percentile(a, q)) if a.size else float('nan')
     expected_windows = listener.blocks * 1000 / 10000.0 / 0.5  # one window per 0.5 s of data
     return {
         'speedup': speedup,
@@ -166,6 +181,10 @@ def _run(listener: Listener, speedup: float, seconds: float,
         'arrival_p50_ms': float(np.percentile(arr, 50)) if arr.size else float('nan'),
         'arrival_p99_ms': float(np.percentile(arr, 99)) if arr.size else float('nan'),
         'latency_max_ms': float(lat.max()) if lat.size else float('nan'),
+        'envelope_stage_p50_ms': pct(env_stage, 50),
+        'envelope_stage_p99_ms': pct(env_stage, 99),
+        'diagnosis_stage_p50_ms': pct(dia_stage, 50),
+        'diagnosis_stage_p99_ms': pct(dia_stage, 99),
         'analysis_p50_ms': float(np.percentile(ana, 50)) if ana.size else float('nan'),
         'analysis_p99_ms': float(np.percentile(ana, 99)) if ana.size else float('nan'),
         'windows': listener.windows,
@@ -226,6 +245,11 @@ def main() -> int:
               f'p99 {rt["arrival_p99_ms"]:.1f} ms; envelope analysis p50 '
               f'{rt["analysis_p50_ms"]:.1f} ms, p99 {rt["analysis_p99_ms"]:.1f} ms), lost blocks '
               f'{rt["lost_blocks"]}', flush=True)
+        print(f'stages: block published -> window status published (DDS hop, analysis, '
+              f'spectra) p50 {rt["envelope_stage_p50_ms"]:.1f} ms, p99 '
+              f'{rt["envelope_stage_p99_ms"]:.1f} ms; -> diagnosis published (DDS hop of the '
+              f'four window messages, diagnosis) p50 {rt["diagnosis_stage_p50_ms"]:.1f} ms, '
+              f'p99 {rt["diagnosis_stage_p99_ms"]:.1f} ms', flush=True)
         best = 1.0 if rt['lost_blocks'] == 0 else 0.0
         speed = 2.0
         while speed <= args.max:

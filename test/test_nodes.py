@@ -543,3 +543,32 @@ def test_keep_heap_stops_the_page_faults_of_each_window():
     # glibc maps and unmaps the window's arrays: hundreds of faults per window
     assert faults['default'] > 1000, faults
     assert faults['keep'] < faults['default'] / 10, faults
+
+
+_GC_SCRIPT = r'''
+import gc, sys, time
+import rclpy
+from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+from bearing_monitor.nodes.envelope_node import EnvelopeNode
+from bearing_monitor.nodes.common import freeze_startup_objects
+rclpy.init()
+nodes = [EnvelopeNode(), DiagnosisNode()]
+before = len(gc.get_objects())
+frozen = freeze_startup_objects()
+print(before, frozen, len(gc.get_objects()))
+for n in nodes:
+    n.destroy_node()
+rclpy.try_shutdown()
+'''
+
+
+@pytest.mark.timeout(120)
+def test_node_start_up_objects_are_frozen_out_of_full_collections(ros_domain):
+    """spin_node(), monitor and demo call freeze_startup_objects() once the nodes exist:
+    the tens of thousands of import-time objects leave the collector's full passes."""
+    out = subprocess.run([sys.executable, '-c', _GC_SCRIPT], capture_output=True, text=True,
+                         timeout=100, check=True)
+    before, frozen, after = map(int, out.stdout.split())
+    assert before > 30_000  # rclpy + numpy + scipy + the nodes
+    assert frozen >= before * 0.9
+    assert after < 2_000

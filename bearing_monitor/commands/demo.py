@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from std_msgs.msg import Float32MultiArray, String
 
     from bearing_monitor import msgs
-    from bearing_monitor.nodes.common import keep_heap
+    from bearing_monitor.nodes.common import freeze_startup_objects, keep_heap
     from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
     from bearing_monitor.nodes.envelope_node import EnvelopeNode
     from bearing_monitor.nodes.simulator_node import SimulatorNode
@@ -107,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
         probe.create_subscription(Float32MultiArray, msgs.FAULT_FREQUENCY_TOPIC, on_fault,
                                   msgs.accel_qos(100))
         probe.create_subscription(DiagnosticArray, msgs.DIAGNOSTICS_TOPIC, on_diag, 10)
+        freeze_startup_objects()
         print(f'demo: {args.model} model, front bearing {args.fault}, {args.duration:g} s '
               f'simulated at {args.speedup:g}x real time', file=out, flush=True)
         start = time.monotonic()

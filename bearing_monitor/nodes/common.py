@@ -269,6 +269,30 @@ def ros_init(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
 
 
+def freeze_startup_objects() -> int:
+    """Move every object alive now (modules, nodes) out of the garbage collector's reach.
+
+    A node process holds some 80 000 gc-tracked objects after its imports
+    (rclpy, numpy, scipy, numba). Python's full (generation 2) collection
+    walks all of them: 45-170 ms per collection on the development VM, which
+    is a window's whole latency budget, at an unpredictable moment.
+    ``gc.freeze()`` after start-up leaves the collector only the objects
+    created since: a full collection then takes under 1 ms. Objects are
+    still freed by reference counting; only cycles among the frozen ones
+    are never collected, and start-up objects live for the process anyway.
+
+    Returns
+    -------
+    int
+        Number of objects frozen (``gc.get_freeze_count()``).
+    """
+    import gc
+
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
+
+
 #: glibc mallopt parameters (malloc.h).
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
 
@@ -376,6 +400,7 @@ def spin_node(prog: str, factory: Callable[[], Node], args: list[str] | None = N
     node = None
     try:
         node = factory()
+        freeze_startup_objects()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

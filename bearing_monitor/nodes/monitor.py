@@ -14,8 +14,8 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from bearing_monitor.nodes.common import (STARTUP_ERRORS, ros_init, shut_down_while_running,
-                                          startup_failed)
+from bearing_monitor.nodes.common import (STARTUP_ERRORS, freeze_startup_objects, ros_init,
+                                          shut_down_while_running, startup_failed)
 from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
 from bearing_monitor.nodes.envelope_node import EnvelopeNode
 from bearing_monitor.nodes.simulator_node import SimulatorNode
@@ -35,6 +35,7 @@ def main(args: list[str] | None = None) -> int:
             nodes.append(cls())
             executor.add_node(nodes[-1])
         started = True
+        freeze_startup_objects()
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
