@@ -98,3 +98,30 @@ def test_bad_bands_are_rejected(band):
 def test_band_without_bins_is_rejected():
     with pytest.raises(ValueError, match='holds no FFT bin'):
         complex_envelope(np.ones(100), fs_hz=FS, band_hz=(10.0, 20.0))
+
+
+def test_all_channels_at_once_equal_channel_by_channel():
+    """squared_envelope_spectra (what analyze_window runs): one band per channel, the
+    same spectra as squared_envelope_spectrum one channel at a time."""
+    import scipy.fft
+
+    from bearing_monitor.core.envelope import squared_envelope_spectra
+
+    rng = np.random.default_rng(11)
+    x = np.vstack([impulse_train(97.0, seed=s) for s in range(3)] +
+                  [rng.standard_normal(impulse_train(97.0).size)])
+    fs = FS
+    spec = scipy.fft.rfft(x, axis=-1)
+    bands = [(2000.0, 3500.0), (0.5, fs / 2), (1000.0, 1600.0), (3000.0, 4000.0)]
+    rate = 2.0 * max(max(hi - lo for lo, hi in bands), 1000.0)
+    df, batch = squared_envelope_spectra(spec, n_samples=x.shape[1], fs_hz=fs, bands_hz=bands,
+                                         max_frequency_hz=1000.0, segment_s=1.0,
+                                         min_rate_hz=rate)
+    for j, band in enumerate(bands):
+        df1, one = squared_envelope_spectrum(x[j], fs_hz=fs, band_hz=band,
+                                             max_frequency_hz=1000.0, segment_s=1.0,
+                                             min_rate_hz=rate, spectrum=spec[j])
+        assert df1 == df
+        np.testing.assert_allclose(batch[j], one, rtol=1e-12, atol=0)
+    with pytest.raises(ValueError, match='bands_hz has 3 bands for 4 channels'):
+        squared_envelope_spectra(spec, n_samples=x.shape[1], fs_hz=fs, bands_hz=bands[:3])

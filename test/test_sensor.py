@@ -116,3 +116,19 @@ def test_samples_whose_powers_overflow_are_not_finite():
         c = check_sensor(x, fs_hz=10000.0)
     assert c.status == 'nan' and 'overflow' in c.detail and '1e+75' in c.detail
     assert check_sensor(noise() * 1e70, fs_hz=10000.0).ok
+
+
+def test_all_channels_at_once_equal_channel_by_channel():
+    """check_sensors (what analyze_window runs) gives check_sensor's verdict on every row."""
+    from bearing_monitor.core.sensor import check_sensors
+
+    kinds = [k for k in EXPECTED if k != 'too_short']
+    rows = [corrupt(k) for k in kinds] + [noise(seed=3), faulty(), noise(seed=4) * 1e300]
+    x = np.vstack(rows)
+    with np.errstate(all='raise'):  # decided rows must not warn later on
+        batch = check_sensors(x, fs_hz=FS)
+    single = [check_sensor(r, fs_hz=FS) for r in rows]
+    assert batch == single
+    assert [c.status for c in batch] == [EXPECTED[k] for k in kinds] + ['ok', 'ok', 'nan']
+    short = np.vstack([corrupt('too_short'), corrupt('too_short')])
+    assert [c.status for c in check_sensors(short, fs_hz=FS)] == ['too_short'] * 2

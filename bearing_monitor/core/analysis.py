@@ -36,9 +36,9 @@ import scipy.signal
 from bearing_monitor.core.bands import (FAULT_KINDS, FamilyMatch, local_background,
                                         match_family)
 from bearing_monitor.core.bearing import BearingGeometry
-from bearing_monitor.core.envelope import squared_envelope_spectrum
+from bearing_monitor.core.envelope import squared_envelope_spectra
 from bearing_monitor.core.kurtogram import Kurtogram, fast_kurtogram
-from bearing_monitor.core.sensor import SensorCheckConfig, check_sensor
+from bearing_monitor.core.sensor import SensorCheckConfig, check_sensors
 from bearing_monitor.core.severity import ZONE_LIMITS_MM_S, iso_zone, velocity_rms_mm_s
 from bearing_monitor.core.spectra import amplitude_spectrum
 
@@ -298,7 +298,7 @@ def analyze_window(x: npt.ArrayLike, *, fs_hz: float, channel_names: Sequence[st
     # several times more per FFT; dropping < 1 % of the tail avoids that.
     n = scipy.fft.prev_fast_len(x.shape[1], real=True) if x.shape[1] > 64 else x.shape[1]
     x = x[:, :n]
-    checks = [check_sensor(row, fs_hz=fs_hz, config=config.sensor) for row in x]
+    checks = check_sensors(x, fs_hz=fs_hz, config=config.sensor)
     ok = [i for i, c in enumerate(checks) if c.ok]
     seg = int(min(n, max(2, round(config.spectrum_segment_s * fs_hz))))
     df = fs_hz / seg if n >= 2 else fs_hz
@@ -335,16 +335,13 @@ def analyze_window(x: npt.ArrayLike, *, fs_hz: float, channel_names: Sequence[st
             bands = [k.band_hz for k in kgs]
         widest = max(hi - lo for lo, hi in bands)
         rate = 2.0 * max(widest, config.envelope_max_hz)
-        ses_list = []
-        for j, band in enumerate(bands):
-            env_df, ses = squared_envelope_spectrum(
-                xo[j], fs_hz=fs_hz, band_hz=band, max_frequency_hz=config.envelope_max_hz,
-                segment_s=config.envelope_segment_s, min_rate_hz=rate, spectrum=demod[j])
-            ses_list.append(ses)
-        n_env = max(s.size for s in ses_list)
+        env_df, ses_all = squared_envelope_spectra(
+            demod, n_samples=n, fs_hz=fs_hz, bands_hz=bands,
+            max_frequency_hz=config.envelope_max_hz, segment_s=config.envelope_segment_s,
+            min_rate_hz=rate)
+        n_env = ses_all.shape[1]
         for j, i in enumerate(ok):
-            ses = np.zeros(n_env)
-            ses[:ses_list[j].size] = ses_list[j]
+            ses = ses_all[j]
             v = float(vel[j])
             results[i] = ChannelAnalysis(
                 name=names[i], fs_hz=fs_hz, n_samples=n, sensor_status='ok', sensor_detail='',

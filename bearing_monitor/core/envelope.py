@@ -12,12 +12,13 @@ transformed, are the complex envelope, at a decimated rate.
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 import numpy as np
 import numpy.typing as npt
 import scipy.fft
 
-__all__ = ['complex_envelope', 'squared_envelope_spectrum']
+__all__ = ['complex_envelope', 'squared_envelope_spectra', 'squared_envelope_spectrum']
 
 
 def _check_band(band_hz: tuple[float, float], fs_hz: float) -> tuple[float, float]:
@@ -134,3 +135,68 @@ def squared_envelope_spectrum(x: npt.ArrayLike, *, fs_hz: float, band_hz: tuple[
         ses = ses[..., :int(math.floor(max_frequency_hz / df)) + 1]
     return df, np.ascontiguousarray(ses)
 
+
+
+def squared_envelope_spectra(spectrum: npt.NDArray[np.complex128], *, n_samples: int,
+                             fs_hz: float, bands_hz: Sequence[tuple[float, float]],
+                             max_frequency_hz: float | None = None,
+                             segment_s: float | None = None, min_rate_hz: float = 0.0
+                             ) -> tuple[float, npt.NDArray[np.float64]]:
+    """:func:`squared_envelope_spectrum` of every channel, each in its own band, at once.
+
+    All channels share one envelope rate: the rate :func:`complex_envelope`
+    would choose for the widest band (at least ``min_rate_hz``). So they
+    share one bin spacing, and one inverse FFT and one spectrum cover all of
+    them.
+
+    Parameters
+    ----------
+    spectrum : ndarray of complex, shape (C, M)
+        ``scipy.fft.rfft`` of each channel's ``n_samples`` samples.
+    n_samples : int
+        Length of the records the spectra come from.
+    fs_hz : float
+        Sample rate, Hz.
+    bands_hz : sequence of (float, float)
+        C demodulation bands, Hz.
+    max_frequency_hz, segment_s, min_rate_hz
+        As in :func:`squared_envelope_spectrum`.
+
+    Returns
+    -------
+    df_hz : float
+        Bin spacing, Hz.
+    ses : ndarray, shape (C, K)
+        Squared-envelope amplitude spectra.
+    """
+    from bearing_monitor.core.spectra import amplitude_spectrum
+
+    spec = np.atleast_2d(spectrum)
+    if len(bands_hz) != spec.shape[0]:
+        msg = f'bands_hz has {len(bands_hz)} bands for {spec.shape[0]} channels'
+        raise ValueError(msg)
+    n = int(n_samples)
+    df = fs_hz / n
+    rate = max(min_rate_hz, 2.0 * (max_frequency_hz or 0.0))
+    spans = []
+    for band in bands_hz:
+        lo, hi = _check_band(band, fs_hz)
+        k0 = max(1, int(math.ceil(lo / df)))
+        k1 = min(spec.shape[-1] - 1, int(math.floor(hi / df)))
+        if k1 < k0:
+            msg = f'band_hz {band!r} holds no FFT bin at df = {df!r} Hz'
+            raise ValueError(msg)
+        spans.append((k0, k1 - k0 + 1))
+    length = min(n, scipy.fft.next_fast_len(
+        max(8, 2 * max(nb for _, nb in spans), int(math.ceil(rate / df))), real=False))
+    buf = np.zeros((spec.shape[0], length), dtype=np.complex128)
+    for j, (k0, nb) in enumerate(spans):
+        take = min(nb, length)
+        buf[j, :take] = spec[j, k0:k0 + take]
+    c = scipy.fft.ifft(buf, axis=-1) * (2.0 * length / n)
+    sq = c.real ** 2 + c.imag ** 2
+    df_env, ses = amplitude_spectrum(sq, fs_hz=fs_hz * length / n, segment_s=segment_s)
+    ses[..., 0] = 0.0
+    if max_frequency_hz is not None:
+        ses = ses[..., :int(math.floor(max_frequency_hz / df_env)) + 1]
+    return df_env, np.ascontiguousarray(ses)

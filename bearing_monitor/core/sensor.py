@@ -23,7 +23,8 @@ import numpy as np
 import numpy.typing as npt
 import scipy.fft
 
-__all__ = ['SENSOR_STATUSES', 'SensorCheckConfig', 'SensorCheck', 'check_sensor']
+__all__ = ['SENSOR_STATUSES', 'SensorCheckConfig', 'SensorCheck', 'check_sensor',
+           'check_sensors']
 
 SENSOR_STATUSES = ('ok', 'nan', 'flat', 'clipped', 'dc_step', 'ski_slope', 'too_short')
 
@@ -177,3 +178,92 @@ def check_sensor(x: npt.ArrayLike, *, fs_hz: float,
         return SensorCheck('ski_slope', f'{100 * low / total:.0f} % of the power lies below '
                            f'{config.ski_slope_hz:g} Hz')
     return SensorCheck('ok', '')
+
+
+def check_sensors(x: npt.ArrayLike, *, fs_hz: float,
+                  config: SensorCheckConfig = SensorCheckConfig()) -> list[SensorCheck]:
+    """:func:`check_sensor` of every channel of a window, computed for all at once.
+
+    The same checks, thresholds and messages as :func:`check_sensor` row by
+    row (the tests compare them), with each statistic taken over the
+    channel axis in one numpy call: a streaming window's four channels cost
+    one pass instead of four, which matters most when the process has been
+    idle and every call starts cold.
+
+    Parameters
+    ----------
+    x : array_like, shape (C, N) or (N,)
+        Samples, any unit, time on the last axis.
+    fs_hz : float
+        Sample rate, Hz.
+    config : SensorCheckConfig
+        Thresholds.
+
+    Returns
+    -------
+    list of SensorCheck
+        One per channel, in order.
+    """
+    x = np.atleast_2d(np.asarray(x, dtype=np.float64))
+    c, n = x.shape
+    need = max(config.min_samples, int(math.ceil(fs_hz / config.max_resolution_hz)))
+    if n < need:
+        return [check_sensor(row, fs_hz=fs_hz, config=config) for row in x]
+    out: list[SensorCheck | None] = [None] * c
+    bad = ~np.isfinite(x)
+    n_bad = bad.sum(axis=1)
+    for i in np.flatnonzero(n_bad):
+        out[i] = SensorCheck('nan', f'{int(n_bad[i])} of {n} samples are NaN or Inf')
+    # Rows already decided are zeroed so that no later statistic warns on them.
+    x = np.where(bad.any(axis=1, keepdims=True), 0.0, x)
+    peak = np.max(np.abs(x), axis=1)
+    for i in np.flatnonzero(peak > MAX_ABS_SAMPLE):
+        if out[i] is None:
+            out[i] = SensorCheck('nan', f'samples up to {float(peak[i]):.3g} overflow to Inf in '
+                                 f'their powers (limit {MAX_ABS_SAMPLE:g})')
+    x = np.where((peak > MAX_ABS_SAMPLE)[:, None], 0.0, x)
+    hi = x.max(axis=1)
+    lo = x.min(axis=1)
+    zero = np.mean(np.diff(x, axis=1) == 0.0, axis=1)
+    ptp = hi - lo
+    scale = np.maximum(np.maximum(np.abs(hi), np.abs(lo)), 1e-300)
+    tol = 1e-9 * ptp
+    ext = (x >= (hi - tol)[:, None]) | (x <= (lo + tol)[:, None])
+    run = ext[:, 1:] & ext[:, :-1]
+    in_run = np.zeros((c, n), dtype=bool)
+    in_run[:, 1:] |= run
+    in_run[:, :-1] |= run
+    clipped = in_run.sum(axis=1)
+    m = 16
+    seg = n // m
+    segs = x[:, :seg * m].reshape(c, m, seg)
+    means = segs.mean(axis=2)
+    within = np.sqrt(np.mean(segs.var(axis=2), axis=1))
+    jumps = np.abs(np.diff(means, axis=1))
+    jump = np.max(jumps, axis=1)
+    med_jump = np.median(jumps, axis=1)
+    spec = scipy.fft.rfft(x - x.mean(axis=1, keepdims=True), axis=1)
+    p = spec.real ** 2 + spec.imag ** 2
+    k = int(math.floor(config.ski_slope_hz * n / fs_hz))
+    total = p[:, 1:].sum(axis=1)
+    low = p[:, 1:k + 1].sum(axis=1)
+    for i in range(c):
+        if out[i] is not None:
+            continue
+        if ptp[i] <= 1e-12 * scale[i] or ptp[i] == 0.0 or zero[i] >= config.flat_fraction:
+            out[i] = SensorCheck('flat', f'flat signal: peak-to-peak {float(ptp[i]):.3g}, '
+                                 f'{100 * float(zero[i]):.1f} % of steps are zero')
+        elif clipped[i] >= max(3, config.clip_fraction * n):
+            out[i] = SensorCheck('clipped', f'{int(clipped[i])} of {n} samples stuck at the '
+                                 f'extremes {float(lo[i]):.4g} / {float(hi[i]):.4g}')
+        elif within[i] <= 0 or (jump[i] > config.dc_step_ratio * within[i]
+                                and jump[i] > 5.0 * med_jump[i]):
+            out[i] = SensorCheck('dc_step', f'mean jumps by {float(jump[i]):.4g} between '
+                                 f'segments ({float(jump[i]) / max(float(within[i]), 1e-300):.2f}'
+                                 ' x the within-segment std)')
+        elif total[i] > 0 and low[i] >= config.ski_slope_fraction * total[i]:
+            out[i] = SensorCheck('ski_slope', f'{100 * float(low[i]) / float(total[i]):.0f} % of '
+                                 f'the power lies below {config.ski_slope_hz:g} Hz')
+        else:
+            out[i] = SensorCheck('ok', '')
+    return out  # type: ignore[return-value]

@@ -132,6 +132,10 @@ def estimate_shaft_speed(spectrum: npt.ArrayLike, df_hz: float, given_hz: float,
     top = harmonics * given_hz * (1.0 + search)
     if top / df_hz + 2 >= m or given_hz * search < 2.0 * df_hz or not np.all(np.isfinite(s)):
         return none
+    # Only the comb's span matters: the running median of the whole spectrum
+    # (60 000 bins for a CWRU record) would cost ten times the search.
+    s = s[:min(m, int(math.ceil((top + 2.0 * background_hz) / df_hz)) + 2)]
+    m = s.size
     bg = local_background(s, df_hz, half_width_hz=background_hz)
     ratio = s / bg
     log_r = np.log(np.clip(ratio, 1.0, 100.0))
