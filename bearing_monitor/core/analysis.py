@@ -33,8 +33,8 @@ import numpy.typing as npt
 import scipy.fft
 import scipy.signal
 
-from bearing_monitor.core.bands import (FAULT_KINDS, FamilyMatch, local_background,
-                                        match_family)
+from bearing_monitor.core.bands import (FAULT_KINDS, FamilyMatch, line_ratios,
+                                        local_background, match_family)
 from bearing_monitor.core.bearing import BearingGeometry
 from bearing_monitor.core.envelope import squared_envelope_spectra
 from bearing_monitor.core.kurtogram import Kurtogram, fast_kurtogram
@@ -557,6 +557,7 @@ def _match_spectrum(spec: npt.NDArray[np.float64], df: float, bearing: BearingGe
                     shaft_hz: float, cfg: DiagnosisConfig) -> dict[str, FamilyMatch]:
     bg = local_background(spec, df, half_width_hz=cfg.background_hz)
     mask = _shaft_mask(spec.size, df, shaft_hz) if cfg.mask_shaft else None
+    ratios = line_ratios(spec, bg, mask=mask, max_ratio=cfg.max_ratio)
     out = {}
     for kind, label, f0, sb, sb_label in _families(bearing, shaft_hz):
         if f0 * 2.0 * cfg.slip < df:
@@ -568,7 +569,8 @@ def _match_spectrum(spec: npt.NDArray[np.float64], df: float, bearing: BearingGe
             spec, bg, df, kind=kind, label=label, nominal_hz=f0, harmonics=cfg.harmonics,
             slip=cfg.slip, slip_over=cfg.slip_over, tolerance_bins=cfg.tolerance_bins,
             line_ratio=cfg.line_ratio, max_ratio=cfg.max_ratio, sideband_hz=sb,
-            sideband_label=sb_label, sideband_weight=cfg.sideband_weight, mask=mask)
+            sideband_label=sb_label, sideband_weight=cfg.sideband_weight, mask=mask,
+            ratios=ratios)
     return out
 
 

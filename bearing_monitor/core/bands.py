@@ -35,6 +35,7 @@ __all__ = [
     'FamilyMatch',
     'fault_bands',
     'band_metrics',
+    'line_ratios',
     'local_background',
     'match_family',
 ]
@@ -295,12 +296,28 @@ class FamilyMatch:
     lines: tuple[LineEvidence, ...] = field(default_factory=tuple)
 
 
+def line_ratios(spectrum: npt.NDArray[np.float64], background: npt.NDArray[np.float64], *,
+                mask: npt.NDArray[np.bool_] | None = None, max_ratio: float = 100.0
+                ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Each bin's ratio to the background, and its log clipped to [0, ln max_ratio].
+
+    Bins under ``mask`` count at most as background (ratio 1). What
+    :func:`match_family` scores; see there.
+    """
+    ratio = spectrum / background
+    if mask is not None:
+        ratio = np.where(mask, np.minimum(ratio, 1.0), ratio)
+    return ratio, np.log(np.clip(ratio, 1.0, max_ratio))
+
+
 def match_family(spectrum: npt.NDArray[np.float64], background: npt.NDArray[np.float64],
                  df_hz: float, *, kind: str, label: str, nominal_hz: float, harmonics: int,
                  slip: float, slip_over: float, tolerance_bins: int, line_ratio: float,
                  max_ratio: float = 100.0, sideband_hz: float = 0.0, sideband_label: str = '',
                  sideband_weight: float = 0.5,
-                 mask: npt.NDArray[np.bool_] | None = None) -> FamilyMatch:
+                 mask: npt.NDArray[np.bool_] | None = None,
+                 ratios: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
+                 ) -> FamilyMatch:
     """Slide a harmonic comb over the slip range of one fault frequency.
 
     Parameters
@@ -332,6 +349,10 @@ def match_family(spectrum: npt.NDArray[np.float64], background: npt.NDArray[np.f
         Weight of ln(ratio) of a significant sideband in the score.
     mask : ndarray of bool, optional
         Bins that may not count as fault lines (shaft harmonics).
+    ratios : (ndarray, ndarray), optional
+        :func:`line_ratios` of this spectrum, background, mask and
+        ``max_ratio``, when the caller matches several families on one
+        spectrum and computes them once.
 
     Returns
     -------
@@ -339,10 +360,8 @@ def match_family(spectrum: npt.NDArray[np.float64], background: npt.NDArray[np.f
         Score 0 and no lines when not even the fundamental fits in the spectrum.
     """
     m = spectrum.size
-    ratio = spectrum / background
-    if mask is not None:
-        ratio = np.where(mask, np.minimum(ratio, 1.0), ratio)
-    log_r = np.log(np.clip(ratio, 1.0, max_ratio))
+    ratio, log_r = ratios if ratios is not None else line_ratios(
+        spectrum, background, mask=mask, max_ratio=max_ratio)
     step = df_hz / (2.0 * harmonics)
     f0s = np.arange(nominal_hz * (1.0 - slip), nominal_hz * (1.0 + slip_over) + step, step)
     offs = np.arange(-tolerance_bins, tolerance_bins + 1)
@@ -350,10 +369,10 @@ def match_family(spectrum: npt.NDArray[np.float64], background: npt.NDArray[np.f
           if h * f0s[-1] / df_hz + tolerance_bins < m - 1]
     if not hs:
         return FamilyMatch(kind, label, nominal_hz, nominal_hz, 0.0, 0)
-    total = np.zeros(f0s.size)
-    for h in hs:
-        idx = np.rint(h * f0s / df_hz).astype(int)[:, None] + offs[None, :]
-        total += log_r[np.clip(idx, 0, m - 1)].max(axis=1)
+    # every harmonic of every candidate fundamental in one gather: (H, F, offsets)
+    idx = np.rint(np.asarray(hs, dtype=float)[:, None] * f0s[None, :] / df_hz).astype(int)
+    idx = np.clip(idx[:, :, None] + offs[None, None, :], 0, m - 1)
+    total = log_r[idx].max(axis=2).sum(axis=0)
     f0 = float(f0s[int(np.argmax(total))])
     lines: list[LineEvidence] = []
     score = 0.0
