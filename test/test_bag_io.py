@@ -423,7 +423,23 @@ def test_bag_without_rig_metadata(tmp_path: pathlib.Path) -> None:
             w.write(m.topic, m.log_time_ns, m.data)
     with pytest.raises(InputError, match=r'stripped: no rig metadata \(no /bearing/rig '
                                          r'message\)'):
-        read_recording(stripped)
+        read_stream(stripped)
+    # A bag recorded with only the accel topic (ros2 bag record /bearing/accel): the
+    # blocks still give channels and rate; speed and bearing must come from the caller.
+    rec = read_recording(stripped)
+    assert rec.channel_names == tuple(NAMES) and rec.fs_hz == FS
+    assert rec.shaft_hz is None and rec.bearings == {} and rec.units == 'm/s^2'
+    from bearing_monitor.commands.analyze import analyze_bag
+
+    with pytest.raises(InputError, match=r'no rig metadata .*: pass --rpm RPM and --bearing '
+                                         r'PRESET to analyse its accel blocks'):
+        analyze_bag(stripped, rpm=1500.0)
+    verdict, result = analyze_bag(stripped, rpm=60.0 * RIG['shaft_hz'],
+                                  bearing=next(iter(RIG['bearings'].values()))['preset'])
+    full, _ = analyze_bag(path)
+    assert result.counters.blocks == 10
+    assert verdict['shaft_hz'] == pytest.approx(full['shaft_hz'])
+    assert verdict['fault'] == full['fault']
 
 
 def test_garbage_bytes_and_sqlite_bags(bag: pathlib.Path, tmp_path: pathlib.Path) -> None:

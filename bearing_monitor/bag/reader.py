@@ -588,7 +588,8 @@ def repair_hint(path: str | pathlib.Path) -> str:
     return f'`bearing-monitor bag repair {p}` keeps the intact part'
 
 
-def read_stream(path: str | os.PathLike, *, strict: bool = True) -> BagStream:
+def read_stream(path: str | os.PathLike, *, strict: bool = True,
+                require_rig: bool = True) -> BagStream:
     """Decode ``/bearing/accel``, ``/bearing/rig`` and ``/bearing/truth`` of a bag.
 
     Parameters
@@ -598,6 +599,11 @@ def read_stream(path: str | os.PathLike, *, strict: bool = True) -> BagStream:
     strict
         Raise on any damage (default). With False, the intact part is used and
         the problems stay in the returned stream's bag (``open_bag``) only.
+    require_rig
+        Raise when the bag has no ``/bearing/rig`` message (default). With
+        False the stream's ``rig`` is None (a bag recorded with only the accel
+        topic, e.g. ``ros2 bag record /bearing/accel``): the blocks still say
+        their channels and sample rate, the caller supplies speed and bearing.
 
     Raises
     ------
@@ -637,15 +643,15 @@ def read_stream(path: str | os.PathLike, *, strict: bool = True) -> BagStream:
         msg = (f'{bag.path}: {msgs.ACCEL_TOPIC} has message type {accel.msgtype or "(none)"!r}, '
                f'expected {ACCEL_TYPE}')
         raise InputError(msg)
-    if rig_msg is None:
-        msg = (f'{bag.path}: no rig metadata (no {msgs.RIG_TOPIC} message): sample rate, '
-               'shaft speed and bearings of the recording are unknown')
+    if rig_msg is None and require_rig:
+        msg = (f'{bag.path}: no rig metadata (no {msgs.RIG_TOPIC} message): shaft speed and '
+               'bearings of the recording are unknown')
         raise InputError(msg)
-    if rig_msg.msgtype != RIG_TYPE:
+    if rig_msg is not None and rig_msg.msgtype != RIG_TYPE:
         msg = f'{bag.path}: {msgs.RIG_TOPIC} has type {rig_msg.msgtype!r}, expected {RIG_TYPE}'
         raise InputError(msg)
     try:
-        rig = msgs.msg_to_rig(deserialize(rig_msg))
+        rig = msgs.msg_to_rig(deserialize(rig_msg)) if rig_msg is not None else None
         truth = msgs.msg_to_truth(deserialize(truth_msg)) if truth_msg is not None else None
         blocks = tuple(msgs.msg_to_accel(deserialize(m)) for m in accel_msgs)
     except InputError as exc:
@@ -666,7 +672,7 @@ def read_recording(path: str | os.PathLike, *, strict: bool = True):
     InputError
         See :func:`read_stream`; also sequence gaps and inconsistent blocks.
     """
-    stream = read_stream(path, strict=strict)
+    stream = read_stream(path, strict=strict, require_rig=False)
     blocks = sorted(stream.blocks, key=lambda b: b.seq)
     first = blocks[0]
     for prev, blk in zip(blocks, blocks[1:]):
@@ -683,6 +689,11 @@ def read_recording(path: str | os.PathLike, *, strict: bool = True):
 
     data = np.concatenate([b.data for b in blocks], axis=1)
     rig = stream.rig
+    if rig is None:
+        # accel blocks alone: m/s^2 by the topic contract; speed and bearing from the caller
+        return Recording(data=data, fs_hz=first.fs_hz,
+                         channel_names=tuple(first.channel_names), units='m/s^2',
+                         shaft_hz=None, bearings={}, source=str(stream.path))
     bearings = {name: {'preset': spec['preset'], 'channels': list(spec['channels'])}
                 for name, spec in rig.bearings.items()}
     return Recording(data=data, fs_hz=first.fs_hz, channel_names=tuple(first.channel_names),

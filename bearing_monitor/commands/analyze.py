@@ -377,8 +377,19 @@ def analyze_bag(path: str | pathlib.Path, *, rpm: float | None = None,
     from bearing_monitor.bag.reader import read_stream
     from bearing_monitor.core.streaming import RigInfo, TrackerConfig, run_stream
 
-    stream = read_stream(path)
-    rig = stream.rig.to_dict()
+    stream = read_stream(path, require_rig=False)
+    if stream.rig is None:
+        if rpm is None or bearing is None:
+            msg = (f'{path}: no rig metadata (no /bearing/rig message): pass --rpm RPM and '
+                   '--bearing PRESET to analyse its accel blocks')
+            raise InputError(msg)
+        first = stream.blocks[0]
+        names = list(first.channel_names)
+        rig = {'shaft_hz': None, 'sample_rate_hz': first.fs_hz, 'channels': names,
+               'units': 'm/s^2', 'bearings': {'bearing': {'preset': None, 'channels': names}},
+               'source': f'{path} (no /bearing/rig: --rpm and --bearing)'}
+    else:
+        rig = stream.rig.to_dict()
     if rpm is not None:
         if not math.isfinite(rpm) or not 0 < rpm <= MAX_RPM:
             msg = f'--rpm must be a finite speed in (0, {MAX_RPM:g}] rev/min (got {rpm!r})'
