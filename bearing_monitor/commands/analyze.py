@@ -327,6 +327,11 @@ def _grid_image(grid: tuple[np.ndarray, ...]) -> np.ndarray:
                       for g in grid])
 
 
+def _bearing_label(name: str) -> str:
+    """'bearing front'; the one unnamed group of a plain file is just 'bearing'."""
+    return 'bearing' if name == 'bearing' else f'bearing {name}'
+
+
 def _fmt(v: float | None, spec: str) -> str:
     return '-' if v is None or (isinstance(v, float) and not math.isfinite(v)) else \
         format(v, spec)
@@ -478,7 +483,7 @@ def _print_bag(verdict: dict, result, path: str) -> None:
     print(f'{path}: {c.windows} window(s) through the node chain, {c.lost_blocks} lost '
           f'block(s), shaft {verdict["shaft_hz"]:.3f} Hz')
     for b, d in result.final.items():
-        print(f'  bearing {b}: {d.level}, {d.message}')
+        print(f'  {_bearing_label(b)}: {d.level}, {d.message}')
     if verdict['sensor_status'] == 'too_short':
         print(f'  only {c.windows} window(s): the nodes declare a fault after '
               f'{TrackerConfig().declare_windows} consecutive windows, so none could be '
@@ -522,7 +527,7 @@ def run(args: argparse.Namespace) -> int:
               f' (from {speed.harmonics} of {speed.searched} shaft harmonics; given '
               f'{speed.given_hz:.3f} Hz)' if speed.estimated_hz is not None else ''))
     for name, diag in per.items():
-        print(f'  bearing {name}: {diag.fault} at {_fmt(diag.frequency_hz, ".2f")} Hz, '
+        print(f'  {_bearing_label(name)}: {diag.fault} at {_fmt(diag.frequency_hz, ".2f")} Hz, '
               f'confidence {diag.confidence:.2f}')
     for ch, e in best.channels.items():
         print(f'  channel {ch}: sensor {e["sensor_status"]}, {e["fault"]} '
