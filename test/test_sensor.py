@@ -119,7 +119,8 @@ def test_samples_whose_powers_overflow_are_not_finite():
 
 
 def test_all_channels_at_once_equal_channel_by_channel():
-    """check_sensors (what analyze_window runs) gives check_sensor's verdict on every row."""
+    """check_sensors (what analyze_window runs) judges each row on its own: a window of
+    every fault kind side by side gives each row the verdict it gets alone."""
     from bearing_monitor.core.sensor import check_sensors
 
     kinds = [k for k in EXPECTED if k != 'too_short']

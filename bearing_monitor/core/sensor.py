@@ -123,72 +123,19 @@ def check_sensor(x: npt.ArrayLike, *, fs_hz: float,
     SensorCheck
         The first failed check, or ``ok``.
     """
-    x = np.asarray(x, dtype=np.float64).ravel()
-    n = x.size
-    need = max(config.min_samples, int(math.ceil(fs_hz / config.max_resolution_hz)))
-    if n < need:
-        return SensorCheck('too_short', f'{n} samples, at least {need} needed for '
-                           f'{config.max_resolution_hz:g} Hz resolution at {fs_hz:g} Hz')
-    bad = ~np.isfinite(x)
-    if bad.any():
-        return SensorCheck('nan', f'{int(bad.sum())} of {n} samples are NaN or Inf')
-    peak = float(np.max(np.abs(x)))
-    if peak > MAX_ABS_SAMPLE:
-        # powers and spectra of such samples overflow to Inf: no sensor gives them
-        return SensorCheck('nan', f'samples up to {peak:.3g} overflow to Inf in their powers '
-                           f'(limit {MAX_ABS_SAMPLE:g})')
-    d = np.diff(x)
-    zero = float(np.mean(d == 0.0))
-    ptp = float(x.max() - x.min())
-    scale = max(abs(float(x.max())), abs(float(x.min())), 1e-300)
-    if ptp <= 1e-12 * scale or ptp == 0.0 or zero >= config.flat_fraction:
-        return SensorCheck('flat', f'flat signal: peak-to-peak {ptp:.3g}, '
-                           f'{100 * zero:.1f} % of steps are zero')
-    tol = 1e-9 * ptp
-    at_hi = x >= x.max() - tol
-    at_lo = x <= x.min() + tol
-    ext = at_hi | at_lo
-    run = ext[1:] & ext[:-1]
-    in_run = np.zeros(n, dtype=bool)
-    in_run[1:] |= run
-    in_run[:-1] |= run
-    clipped = int(in_run.sum())
-    if clipped >= max(3, config.clip_fraction * n):
-        return SensorCheck('clipped', f'{clipped} of {n} samples stuck at the extremes '
-                           f'{x.min():.4g} / {x.max():.4g}')
-    m = 16
-    seg = n // m
-    segs = x[:seg * m].reshape(m, seg)
-    means = segs.mean(axis=1)
-    within = float(np.sqrt(np.mean(segs.var(axis=1))))
-    jumps = np.abs(np.diff(means))
-    jump = float(np.max(jumps))
-    # A step is one jump that stands out; a slow drift moves every segment
-    # mean alike and is left to the ski-slope test.
-    if within <= 0 or (jump > config.dc_step_ratio * within
-                       and jump > 5.0 * float(np.median(jumps))):
-        return SensorCheck('dc_step', f'mean jumps by {jump:.4g} between segments '
-                           f'({jump / max(within, 1e-300):.2f} x the within-segment std)')
-    spec = scipy.fft.rfft(x - x.mean())
-    p = spec.real ** 2 + spec.imag ** 2
-    k = int(math.floor(config.ski_slope_hz * n / fs_hz))
-    total = float(p[1:].sum())
-    low = float(p[1:k + 1].sum())
-    if total > 0 and low >= config.ski_slope_fraction * total:
-        return SensorCheck('ski_slope', f'{100 * low / total:.0f} % of the power lies below '
-                           f'{config.ski_slope_hz:g} Hz')
-    return SensorCheck('ok', '')
+    return check_sensors(np.asarray(x, dtype=np.float64).ravel()[None, :], fs_hz=fs_hz,
+                         config=config)[0]
 
 
 def check_sensors(x: npt.ArrayLike, *, fs_hz: float,
                   config: SensorCheckConfig = SensorCheckConfig()) -> list[SensorCheck]:
     """:func:`check_sensor` of every channel of a window, computed for all at once.
 
-    The same checks, thresholds and messages as :func:`check_sensor` row by
-    row (the tests compare them), with each statistic taken over the
-    channel axis in one numpy call: a streaming window's four channels cost
-    one pass instead of four, which matters most when the process has been
-    idle and every call starts cold.
+    The checks of the module docstring, in that order, with each statistic
+    taken over the channel axis in one numpy call: a streaming window's four
+    channels cost one pass instead of four, which matters most when the
+    process has been idle and every call starts cold. :func:`check_sensor`
+    is this function on one row.
 
     Parameters
     ----------
@@ -208,7 +155,8 @@ def check_sensors(x: npt.ArrayLike, *, fs_hz: float,
     c, n = x.shape
     need = max(config.min_samples, int(math.ceil(fs_hz / config.max_resolution_hz)))
     if n < need:
-        return [check_sensor(row, fs_hz=fs_hz, config=config) for row in x]
+        return [SensorCheck('too_short', f'{n} samples, at least {need} needed for '
+                            f'{config.max_resolution_hz:g} Hz resolution at {fs_hz:g} Hz')] * c
     out: list[SensorCheck | None] = [None] * c
     bad = ~np.isfinite(x)
     n_bad = bad.sum(axis=1)
