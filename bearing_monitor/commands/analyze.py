@@ -74,6 +74,17 @@ MAX_RPM = 100000.0
 NYQUIST_MARGIN = 3.0
 
 
+def _check_speed(source: str, shaft_hz: float | None, missing: str) -> None:
+    """Raise InputError when the shaft speed is absent (``missing`` says how) or absurd."""
+    if shaft_hz is None:
+        msg = f'{source}: {missing}: pass --rpm RPM'
+        raise InputError(msg)
+    if not 0 < shaft_hz * 60.0 <= MAX_RPM:
+        msg = (f'{source}: shaft speed {shaft_hz * 60.0:g} rpm is outside '
+               f'(0, {MAX_RPM:g}] rpm: pass a real --rpm RPM')
+        raise InputError(msg)
+
+
 def _check_resolvable(source: str, fs_hz: float, shaft_hz: float, geom) -> None:
     """Raise InputError when ``fs_hz`` cannot resolve ``geom``'s fault frequencies.
 
@@ -159,13 +170,7 @@ def analyze_recording(rec: Recording, *, config: AnalysisConfig = AnalysisConfig
     InputError
         No shaft speed, or a bearing group without a preset.
     """
-    if rec.shaft_hz is None:
-        msg = f'{rec.source}: missing shaft speed (the file has none): pass --rpm RPM'
-        raise InputError(msg)
-    if not 0 < rec.shaft_hz * 60.0 <= MAX_RPM:
-        msg = (f'{rec.source}: shaft speed {rec.shaft_hz * 60.0:g} rpm is outside '
-               f'(0, {MAX_RPM:g}] rpm: pass a real --rpm RPM')
-        raise InputError(msg)
+    _check_speed(rec.source, rec.shaft_hz, 'missing shaft speed (the file has none)')
     groups = rec.bearings or {'bearing': {'preset': None, 'channels': list(rec.channel_names)}}
     geoms = {}
     for name, spec in groups.items():
@@ -410,13 +415,7 @@ def analyze_bag(path: str | pathlib.Path, *, rpm: float | None = None,
         rig['bearings'] = {b: dict(spec, channels=[channel])
                            for b, spec in rig['bearings'].items() if channel in spec['channels']}
     info = RigInfo.from_dict(rig)
-    if info.shaft_hz is None:
-        msg = f'{path}: the bag records no shaft speed: pass --rpm RPM'
-        raise InputError(msg)
-    if not 0 < info.shaft_hz * 60.0 <= MAX_RPM:
-        msg = (f'{path}: shaft speed {info.shaft_hz * 60.0:g} rpm is outside '
-               f'(0, {MAX_RPM:g}] rpm: pass a real --rpm RPM')
-        raise InputError(msg)
+    _check_speed(str(path), info.shaft_hz, 'the bag records no shaft speed')
     if info.sample_rate_hz:
         for spec in info.bearings.values():
             try:
