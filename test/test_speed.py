@@ -139,3 +139,12 @@ def test_other_loads_proxy_same_answers_four_percent_off(capsys, shared_data):
             assert r['fault'] == ref['fault'], (rec, scale)
             if ref['frequency_hz'] is not None:
                 assert r['frequency_hz'] == pytest.approx(ref['frequency_hz'], rel=2e-3)
+
+
+def test_a_weak_comb_keeps_the_given_speed_and_says_how_weak(capsys, shared_data):
+    """3007 (no RPM in the file, given 1750): 3 of 8 harmonics, below the 5 needed."""
+    r = analyze_json(capsys, str(shared_data / 'cwru' / '3007.mat'), '--rpm', '1750')
+    s = r['channels']['DE']['shaft_speed']
+    assert s == {'given_hz': pytest.approx(1750 / 60), 'estimated_hz': None, 'harmonics': 3,
+                 'searched': 8}
+    assert r['shaft_hz'] == pytest.approx(1750 / 60) and r['fault'] == 'ball'

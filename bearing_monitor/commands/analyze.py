@@ -132,8 +132,9 @@ def refine_speed(rec: Recording, analysis: WindowAnalysis) -> SpeedEstimate:
             continue
         df, amp = amplitude_spectrum(rec.data[i, :ch.n_samples], fs_hz=rec.fs_hz)
         est = estimate_shaft_speed(amp, df, float(rec.shaft_hz))
-        if est.estimated_hz is not None and (best.estimated_hz is None
-                                             or est.harmonics > best.harmonics):
+        # an estimate beats none; then the comb with more significant harmonics
+        if ((est.estimated_hz is not None, est.harmonics)
+                > (best.estimated_hz is not None, best.harmonics)) or best.searched == 0:
             best = est
     return best
 
