@@ -71,7 +71,16 @@ def _stop(procs: list[subprocess.Popen]) -> None:
             p.wait(timeout=15)
         except subprocess.TimeoutExpired:
             p.terminate()
-            p.wait(timeout=5)
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                # Seen once: rmw_fastrtps' destroy_participant spinning in Fast DDS'
+                # DomainParticipant::set_listener (eProsima/Fast-DDS#6513); a
+                # benchmark must still end, so the process is killed and named.
+                p.kill()
+                p.wait(timeout=5)
+                print(f'warning: {" ".join(p.args[-3:])} did not stop on SIGINT/SIGTERM '
+                      'and was killed', file=sys.stderr, flush=True)
 
 
 class Listener:
