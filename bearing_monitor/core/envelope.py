@@ -30,6 +30,31 @@ def _check_band(band_hz: tuple[float, float], fs_hz: float) -> tuple[float, floa
     return lo, hi
 
 
+def _band_bins(band_hz: tuple[float, float], fs_hz: float, df: float,
+               m: int) -> tuple[int, int]:
+    """First FFT bin and bin count of a band in a one-sided spectrum of ``m`` bins."""
+    lo, hi = _check_band(band_hz, fs_hz)
+    k0 = max(1, int(math.ceil(lo / df)))
+    k1 = min(m - 1, int(math.floor(hi / df)))
+    if k1 < k0:
+        msg = f'band_hz {band_hz!r} holds no FFT bin at df = {df!r} Hz'
+        raise ValueError(msg)
+    return k0, k1 - k0 + 1
+
+
+def _ses(c: npt.NDArray[np.complex128], env_fs_hz: float, max_frequency_hz: float | None,
+         segment_s: float | None) -> tuple[float, npt.NDArray[np.float64]]:
+    """Amplitude spectrum of ``|c|^2`` (bin 0 zeroed), cut at ``max_frequency_hz``."""
+    from bearing_monitor.core.spectra import amplitude_spectrum
+
+    sq = c.real ** 2 + c.imag ** 2
+    df, ses = amplitude_spectrum(sq, fs_hz=env_fs_hz, segment_s=segment_s)
+    ses[..., 0] = 0.0
+    if max_frequency_hz is not None:
+        ses = ses[..., :int(math.floor(max_frequency_hz / df)) + 1]
+    return df, np.ascontiguousarray(ses)
+
+
 def complex_envelope(x: npt.ArrayLike, *, fs_hz: float, band_hz: tuple[float, float],
                      oversample: int = 2, min_rate_hz: float = 0.0,
                      spectrum: npt.NDArray[np.complex128] | None = None
@@ -65,15 +90,10 @@ def complex_envelope(x: npt.ArrayLike, *, fs_hz: float, band_hz: tuple[float, fl
     """
     x = np.asarray(x, dtype=np.float64)
     n = x.shape[-1]
-    lo, hi = _check_band(band_hz, fs_hz)
+    _check_band(band_hz, fs_hz)
     spec = scipy.fft.rfft(x, axis=-1) if spectrum is None else spectrum
     df = fs_hz / n
-    k0 = max(1, int(math.ceil(lo / df)))
-    k1 = min(spec.shape[-1] - 1, int(math.floor(hi / df)))
-    if k1 < k0:
-        msg = f'band_hz {band_hz!r} holds no FFT bin at df = {df!r} Hz'
-        raise ValueError(msg)
-    nbins = k1 - k0 + 1
+    k0, nbins = _band_bins(band_hz, fs_hz, df, spec.shape[-1])
     length = scipy.fft.next_fast_len(
         max(8, oversample * nbins, int(math.ceil(min_rate_hz / df))), real=False)
     length = min(length, n)
@@ -123,17 +143,10 @@ def squared_envelope_spectrum(x: npt.ArrayLike, *, fs_hz: float, band_hz: tuple[
     et al. 2013 show the squared envelope is the better detector than the
     envelope itself).
     """
-    from bearing_monitor.core.spectra import amplitude_spectrum
-
     rate = max(min_rate_hz, 2.0 * (max_frequency_hz or 0.0))
     env_fs, c = complex_envelope(x, fs_hz=fs_hz, band_hz=band_hz, min_rate_hz=rate,
                                  spectrum=spectrum)
-    sq = c.real ** 2 + c.imag ** 2
-    df, ses = amplitude_spectrum(sq, fs_hz=env_fs, segment_s=segment_s)
-    ses[..., 0] = 0.0
-    if max_frequency_hz is not None:
-        ses = ses[..., :int(math.floor(max_frequency_hz / df)) + 1]
-    return df, np.ascontiguousarray(ses)
+    return _ses(c, env_fs, max_frequency_hz, segment_s)
 
 
 
@@ -169,8 +182,6 @@ def squared_envelope_spectra(spectrum: npt.NDArray[np.complex128], *, n_samples:
     ses : ndarray, shape (C, K)
         Squared-envelope amplitude spectra.
     """
-    from bearing_monitor.core.spectra import amplitude_spectrum
-
     spec = np.atleast_2d(spectrum)
     if len(bands_hz) != spec.shape[0]:
         msg = f'bands_hz has {len(bands_hz)} bands for {spec.shape[0]} channels'
@@ -178,15 +189,7 @@ def squared_envelope_spectra(spectrum: npt.NDArray[np.complex128], *, n_samples:
     n = int(n_samples)
     df = fs_hz / n
     rate = max(min_rate_hz, 2.0 * (max_frequency_hz or 0.0))
-    spans = []
-    for band in bands_hz:
-        lo, hi = _check_band(band, fs_hz)
-        k0 = max(1, int(math.ceil(lo / df)))
-        k1 = min(spec.shape[-1] - 1, int(math.floor(hi / df)))
-        if k1 < k0:
-            msg = f'band_hz {band!r} holds no FFT bin at df = {df!r} Hz'
-            raise ValueError(msg)
-        spans.append((k0, k1 - k0 + 1))
+    spans = [_band_bins(band, fs_hz, df, spec.shape[-1]) for band in bands_hz]
     length = min(n, scipy.fft.next_fast_len(
         max(8, 2 * max(nb for _, nb in spans), int(math.ceil(rate / df))), real=False))
     buf = np.zeros((spec.shape[0], length), dtype=np.complex128)
@@ -194,9 +197,4 @@ def squared_envelope_spectra(spectrum: npt.NDArray[np.complex128], *, n_samples:
         take = min(nb, length)
         buf[j, :take] = spec[j, k0:k0 + take]
     c = scipy.fft.ifft(buf, axis=-1) * (2.0 * length / n)
-    sq = c.real ** 2 + c.imag ** 2
-    df_env, ses = amplitude_spectrum(sq, fs_hz=fs_hz * length / n, segment_s=segment_s)
-    ses[..., 0] = 0.0
-    if max_frequency_hz is not None:
-        ses = ses[..., :int(math.floor(max_frequency_hz / df_env)) + 1]
-    return df_env, np.ascontiguousarray(ses)
+    return _ses(c, fs_hz * length / n, max_frequency_hz, segment_s)
