@@ -1,10 +1,11 @@
 """Benchmark of the live node set: CPU, window-to-diagnosis latency, highest speed-up.
 
 Runs the simulator, envelope and diagnosis nodes as three processes
-(``sys.executable -m bearing_monitor.nodes.<node>``) on a private ROS domain
-and listens from this process.
+(``sys.executable -m bearing_monitor.nodes.<node>``; ``--deployment monitor``:
+the three in one process, ``bearing_monitor.nodes.monitor``) on a private ROS
+domain and listens from this process.
 
-* cpu_percent: CPU time of the three processes (utime + stime from /proc) over
+* cpu_percent: CPU time of the node processes (utime + stime from /proc) over
   a measurement interval at 10 kHz x 4 channels in real time, in percent of
   one core.
 * latency_p99_ms: for every analysed window, the time from the publication
@@ -15,17 +16,25 @@ and listens from this process.
   percentile, ms. The same interval between the two messages' arrivals here
   is printed too: it adds this listener's own delivery delays.
 * max_speedup: highest simulator speed-up tried (doubling) at which the
-  envelope node lost no block, the simulator stayed on schedule and every
-  window was diagnosed.
+  envelope node lost no block, the simulator stayed on schedule, every
+  window was diagnosed and the latency did not grow over the run.
+
+The nodes run with ``cpu_wake_latency_us`` = ``--cpu-wake-latency-us`` (0 by
+default): a PM QoS request that keeps idle CPUs from halting, the setting
+cyclictest holds while it measures. On the development VM a halted vCPU wakes
+up slowly and cold, which doubles the analysis time after each idle gap
+between windows and sets the latency tail; ``--cpu-wake-latency-us -1``
+measures the untuned system and ``--compare`` prints both. Where the request
+is refused (no write access to /dev/cpu_dma_latency) the nodes say so and
+this benchmark prints it.
 
 Before the node runs it prints a reference: one simulated 4 x 10 kHz window
 analysed in this process, back to back and then idle between windows at the
-node's cadence (0.5 s). On a shared virtual machine the idle case is slower
-and has a long tail (cold caches, host scheduling); that tail is the floor
-under the node set's p99.
+node's cadence (0.5 s).
 
-Usage: ``python benchmarks/pipeline.py [--seconds 20] [--max 64]``; the last
-stdout line is ``{"cpu_percent", "latency_p99_ms", "max_speedup"}``.
+Usage: ``python benchmarks/pipeline.py [--seconds 20] [--max 64]
+[--deployment processes|monitor] [--cpu-wake-latency-us 0] [--compare]``;
+the last stdout line is ``{"cpu_percent", "latency_p99_ms", "max_speedup"}``.
 """
 
 from __future__ import annotations
@@ -49,14 +58,19 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def _start(speedup: float) -> list[subprocess.Popen]:
+def _start(speedup: float, deployment: str, wake_us: int) -> list[subprocess.Popen]:
+    # stream only once the envelope node and this listener are matched
+    sim = [f'speedup:={speedup}', 'publish_clock:=false', 'wait_for_subscribers:=2']
+    common = [f'cpu_wake_latency_us:={wake_us}']
+    if deployment == 'monitor':
+        runs = [('monitor', [f'simulator_node:{p}' for p in sim] + common)]
+    else:
+        runs = [(node, (sim if node == 'simulator_node' else []) + common) for node in NODES]
     procs = []
-    for node in NODES:
-        args = [sys.executable, '-m', f'bearing_monitor.nodes.{node}', '--ros-args']
-        if node == 'simulator_node':
-            # stream only once the envelope node and this listener are matched
-            args += ['-p', f'speedup:={speedup}', '-p', 'publish_clock:=false',
-                     '-p', 'wait_for_subscribers:=2']
+    for module, params in runs:
+        args = [sys.executable, '-m', f'bearing_monitor.nodes.{module}', '--ros-args']
+        for p in params:
+            args += ['-p', p]
         procs.append(subprocess.Popen(args, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))
     return procs
@@ -116,6 +130,7 @@ class Listener:
         self.envelope_stage: list[float] = []
         self.diagnosis_stage: list[float] = []
         self.windows = 0
+        self.window_seqs: list[int] = []
         self.blocks = 0
         self.values: dict[str, dict[str, str]] = {}
 
@@ -132,6 +147,7 @@ class Listener:
         self.windows += 1
         t0 = self.block_arrival.get(f.stamp_ns)
         if t0 is not None:
+            self.window_seqs.append(f.window_seq)
             self.latencies.append(1e-6 * (info['source_timestamp'] - t0[1]))
             self.arrival_latencies.append(1e3 * (now - t0[0]))
             t1 = self.status_published.get(f.stamp_ns)
@@ -155,9 +171,31 @@ class Listener:
             self.executor.spin_once(timeout_sec=0.02)
 
 
-def _run(listener: Listener, speedup: float, seconds: float,
+def _keeps_up(seqs: list[int], latencies: list[float], hop_s: float) -> tuple[bool, str]:
+    """Every window of the interval diagnosed, and the latency not growing with time.
+
+    A node set that falls behind builds a backlog: windows go missing from the
+    sequence, or the latency climbs from the first third of the run to the
+    last. Keeping up allows the last third's median one window hop (wall
+    time) above the first third's.
+    """
+    if len(seqs) < 6:
+        return False, f'only {len(seqs)} windows diagnosed'
+    missing = (max(seqs) - min(seqs) + 1) - len(set(seqs))
+    if missing:
+        return False, f'{missing} windows of seq {min(seqs)}..{max(seqs)} not diagnosed'
+    third = len(latencies) // 3
+    first = float(np.median(latencies[:third]))
+    last = float(np.median(latencies[-third:]))
+    growth = f'median latency {first:.0f} -> {last:.0f} ms'
+    if last > first + 1e3 * hop_s:
+        return False, growth + f' (grows by more than the {1e3 * hop_s:.0f} ms hop)'
+    return True, growth
+
+
+def _run(listener: Listener, speedup: float, seconds: float, deployment: str, wake_us: int,
          warmup_s: float = 2.0) -> dict[str, float]:
-    procs = _start(speedup)
+    procs = _start(speedup, deployment, wake_us)
     try:
         listener.spin(60.0, until=lambda: listener.windows > 0)  # imports, discovery
         listener.spin(warmup_s)  # a few windows in steady state
@@ -182,6 +220,9 @@ def _run(listener: Listener, speedup: float, seconds: float,
     def pct(a: np.ndarray, q: float) -> float:
         return float(np.percentile(a, q)) if a.size else float('nan')
     expected_windows = listener.blocks * 1000 / 10000.0 / 0.5  # one window per 0.5 s of data
+    keeps_up, why = _keeps_up(listener.window_seqs, listener.latencies, 0.5 / speedup)
+    held = sorted({v['cpu_wake_latency'] for v in listener.values.values()
+                   if 'cpu_wake_latency' in v})
     return {
         'speedup': speedup,
         'cpu_percent': 100.0 * cpu / wall,
@@ -203,7 +244,27 @@ def _run(listener: Listener, speedup: float, seconds: float,
         'diagnosed_windows': int(diag.get('windows', '-1')),
         'incomplete_windows': int(diag.get('incomplete_windows', '-1')),
         'behind_s': float(sim.get('behind_s', 'nan')),
+        'keeps_up': keeps_up,
+        'keeps_up_why': why,
+        'cpu_wake_latency': ', '.join(held) or 'unknown',
     }
+
+
+def _wake_probe(seconds: float = 10.0, period_s: float = 0.01) -> dict[str, float]:
+    """The machine's own wake-up latency: how late a periodic sleep returns (cyclictest's
+    measurement, in Python), ms. No node runs meanwhile."""
+    late = []
+    deadline = time.monotonic() + period_s
+    end = deadline + seconds
+    while deadline < end:
+        pause = deadline - time.monotonic()
+        if pause > 0:
+            time.sleep(pause)
+        late.append(1e3 * (time.monotonic() - deadline))
+        deadline += period_s
+    a = np.asarray(late)
+    return {'p50_ms': float(np.percentile(a, 50)), 'p99_ms': float(np.percentile(a, 99)),
+            'max_ms': float(a.max()), 'over_50_ms': int(np.sum(a > 50.0)), 'n': int(a.size)}
 
 
 def _reference(repeats: int = 30) -> dict[str, float]:
@@ -228,48 +289,84 @@ def _reference(repeats: int = 30) -> dict[str, float]:
     return out
 
 
+def _realtime_line(rt: dict) -> str:
+    return (f'node set CPU {rt["cpu_percent"]:.1f} % of one core, latency p50 '
+            f'{rt["latency_p50_ms"]:.1f} ms, p99 {rt["latency_p99_ms"]:.1f} ms, max '
+            f'{rt["latency_max_ms"]:.1f} ms over {rt["windows"]} windows, block publication to '
+            f'diagnosis publication (as received here: p50 {rt["arrival_p50_ms"]:.1f} ms, p99 '
+            f'{rt["arrival_p99_ms"]:.1f} ms; envelope analysis p50 {rt["analysis_p50_ms"]:.1f} '
+            f'ms, p99 {rt["analysis_p99_ms"]:.1f} ms), lost blocks {rt["lost_blocks"]}; '
+            f'CPU wake-up latency: {rt["cpu_wake_latency"]}\n'
+            f'  stages: block published -> window status published (DDS hop, analysis, '
+            f'spectra) p50 {rt["envelope_stage_p50_ms"]:.1f} ms, p99 '
+            f'{rt["envelope_stage_p99_ms"]:.1f} ms; -> diagnosis published (DDS hop of the '
+            f'four window messages, diagnosis) p50 {rt["diagnosis_stage_p50_ms"]:.1f} ms, '
+            f'p99 {rt["diagnosis_stage_p99_ms"]:.1f} ms')
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=20.0,
                         help='measurement interval of the real-time run, s')
     parser.add_argument('--max', type=float, default=64.0, help='highest speed-up to try')
+    parser.add_argument('--deployment', choices=('processes', 'monitor'), default='processes',
+                        help='three node processes (default) or the one-process monitor')
+    parser.add_argument('--cpu-wake-latency-us', type=int, default=0, metavar='US',
+                        help='the nodes\' cpu_wake_latency_us (PM QoS request held while '
+                             'they run; default 0, as cyclictest does; -1 leaves the '
+                             'system as it is)')
+    parser.add_argument('--compare', action='store_true',
+                        help='also run the real-time interval with -1 (the untuned system) '
+                             'and print it for comparison')
     args = parser.parse_args()
+    if not args.seconds > 0 or not args.max >= 1:
+        parser.error(f'--seconds must be > 0 and --max >= 1 (got {args.seconds}, {args.max})')
+    if args.cpu_wake_latency_us < -1:
+        parser.error(f'--cpu-wake-latency-us must be >= -1 (got {args.cpu_wake_latency_us})')
     os.environ.setdefault('ROS_DOMAIN_ID', str(90 + os.getpid() % 9))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     import rclpy
 
+    from bearing_monitor.nodes.common import hold_cpu_wake_latency, release_cpu_wake_latency
+
+    # The references run under the nodes' setting (held here, then dropped).
+    why = hold_cpu_wake_latency(args.cpu_wake_latency_us) if args.cpu_wake_latency_us >= 0 \
+        else ''
+    if why:
+        print(f'warning: cpu wake-up latency request refused here ({why}); the nodes will '
+              f'report the same', file=sys.stderr, flush=True)
+    probe = _wake_probe()
     ref = _reference()
+    release_cpu_wake_latency()
+    print(f'machine, a 10 ms periodic sleep for 10 s (cyclictest-like): wakes late by p50 '
+          f'{probe["p50_ms"]:.2f} ms, p99 {probe["p99_ms"]:.1f} ms, max {probe["max_ms"]:.1f} '
+          f'ms; {probe["over_50_ms"]} of {probe["n"]} wake-ups > 50 ms late', flush=True)
     print(f'reference, one window analysed in this process: back to back p50 '
           f'{ref["busy_p50_ms"]:.1f} ms, p99 {ref["busy_p99_ms"]:.1f} ms; idle 0.5 s between '
           f'windows (the node cadence) p50 {ref["idle_p50_ms"]:.1f} ms, p99 '
           f'{ref["idle_p99_ms"]:.1f} ms', flush=True)
+    print(f'deployment: {args.deployment}; nodes run with cpu_wake_latency_us '
+          f'{args.cpu_wake_latency_us}', flush=True)
     rclpy.init()
     listener = Listener()
+    wake = args.cpu_wake_latency_us
     try:
-        rt = _run(listener, 1.0, args.seconds)
-        print(f'real time: node set CPU {rt["cpu_percent"]:.1f} % of one core, latency p50 '
-              f'{rt["latency_p50_ms"]:.1f} ms, p99 {rt["latency_p99_ms"]:.1f} ms, max '
-              f'{rt["latency_max_ms"]:.1f} ms over {rt["windows"]} windows, block publication '
-              f'to diagnosis publication (as received here: p50 {rt["arrival_p50_ms"]:.1f} ms, '
-              f'p99 {rt["arrival_p99_ms"]:.1f} ms; envelope analysis p50 '
-              f'{rt["analysis_p50_ms"]:.1f} ms, p99 {rt["analysis_p99_ms"]:.1f} ms), lost blocks '
-              f'{rt["lost_blocks"]}', flush=True)
-        print(f'stages: block published -> window status published (DDS hop, analysis, '
-              f'spectra) p50 {rt["envelope_stage_p50_ms"]:.1f} ms, p99 '
-              f'{rt["envelope_stage_p99_ms"]:.1f} ms; -> diagnosis published (DDS hop of the '
-              f'four window messages, diagnosis) p50 {rt["diagnosis_stage_p50_ms"]:.1f} ms, '
-              f'p99 {rt["diagnosis_stage_p99_ms"]:.1f} ms', flush=True)
-        best = 1.0 if rt['lost_blocks'] == 0 else 0.0
+        if args.compare and wake >= 0:
+            base = _run(listener, 1.0, args.seconds, args.deployment, -1)
+            print(f'real time, untuned (cpu_wake_latency_us -1): {_realtime_line(base)}',
+                  flush=True)
+        rt = _run(listener, 1.0, args.seconds, args.deployment, wake)
+        print(f'real time: {_realtime_line(rt)}', flush=True)
+        best = 1.0 if rt['lost_blocks'] == 0 and rt['keeps_up'] else 0.0
         speed = 2.0
-        while speed <= args.max:
-            r = _run(listener, speed, 8.0)
-            ok = (r['lost_blocks'] == 0 and r['behind_s'] < 0.5
-                  and r['windows'] >= 0.9 * r['expected_windows'] - 2)
+        while best and speed <= args.max:
+            r = _run(listener, speed, 8.0, args.deployment, wake)
+            ok = r['lost_blocks'] == 0 and r['behind_s'] < 0.5 and r['keeps_up']
             print(f'speed-up {speed:g}x: CPU {r["cpu_percent"]:.0f} %, lost {r["lost_blocks"]}, '
-                  f'simulator behind {r["behind_s"]:.2f} s, windows {r["windows"]} of '
-                  f'{r["expected_windows"]:.0f} (node counters: analysed {r["envelope_windows"]}, '
-                  f'diagnosed {r["diagnosed_windows"]}, incomplete {r["incomplete_windows"]}), '
-                  f'latency p99 {r["latency_p99_ms"]:.0f} ms -> '
+                  f'simulator behind {r["behind_s"]:.2f} s, {r["windows"]} windows diagnosed '
+                  f'(node counters: analysed {r["envelope_windows"]}, diagnosed '
+                  f'{r["diagnosed_windows"]}, incomplete {r["incomplete_windows"]}), '
+                  f'{r["keeps_up_why"]}, latency p99 {r["latency_p99_ms"]:.0f} ms -> '
                   f'{"keeps up" if ok else "falls behind"}', flush=True)
             if not ok:
                 break

@@ -15,6 +15,7 @@ diagnosis_node:
     # (the simulator's paper model, paper Fig. 9) turns it on by itself.
     raw_spectrum: false
     raw_max_hz: 500.0
+    cpu_wake_latency_us: -1     # >= 0: hold a PM QoS request (docs/nodes.md), -1: off
     # fallback rig until /bearing/rig arrives
     bearing_names: [front, rear]
     bearing_presets: ['6206', '6206']

@@ -16,3 +16,4 @@ envelope_node:
     iso_group: 2
     iso_support: rigid
     qos_depth: 100
+    cpu_wake_latency_us: -1     # >= 0: hold a PM QoS request (docs/nodes.md), -1: off

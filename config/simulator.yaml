@@ -21,3 +21,4 @@ simulator_node:
     speedup: 1.0                # simulated seconds per wall-clock second
     publish_clock: true         # simulated time on /clock (for use_sim_time subscribers)
     qos_depth: 0                # 0: one second of blocks
+    cpu_wake_latency_us: -1     # >= 0: hold a PM QoS request (docs/nodes.md), -1: off

@@ -572,3 +572,115 @@ def test_node_start_up_objects_are_frozen_out_of_full_collections(ros_domain):
     assert before > 30_000  # rclpy + numpy + scipy + the nodes
     assert frozen >= before * 0.9
     assert after < 2_000
+
+
+# ------------------------------------------------------- CPU wake-up latency
+@pytest.fixture
+def wake_device(tmp_path, monkeypatch):
+    """A file standing in for /dev/cpu_dma_latency; the request is dropped afterwards."""
+    from bearing_monitor.nodes import common
+
+    dev = tmp_path / 'cpu_dma_latency'
+    dev.write_bytes(b'')
+    monkeypatch.setattr(common, 'CPU_LATENCY_DEVICE', str(dev))
+    common.release_cpu_wake_latency()
+    yield dev
+    common.release_cpu_wake_latency()
+
+
+def _requests(dev: pathlib.Path) -> list[int]:
+    raw = dev.read_bytes()
+    return list(np.frombuffer(raw, dtype='=i4'))
+
+
+def test_cpu_wake_latency_is_written_lowered_never_raised(wake_device) -> None:
+    from bearing_monitor.errors import ConfigError
+    from bearing_monitor.nodes.common import hold_cpu_wake_latency, release_cpu_wake_latency
+
+    assert hold_cpu_wake_latency(50) == ''
+    assert _requests(wake_device) == [50]  # the kernel's format: one native s32, us
+    assert hold_cpu_wake_latency(100) == ''  # a looser request keeps the held one
+    assert _requests(wake_device) == [50]
+    assert hold_cpu_wake_latency(0) == ''  # a tighter one rewrites it on the same fd
+    assert _requests(wake_device) == [50, 0]
+    release_cpu_wake_latency()
+    missing = wake_device.parent / 'no' / 'device'
+    why = hold_cpu_wake_latency(0, device=str(missing))
+    assert why == f'{missing}: No such file or directory'
+    for bad in (-1, 2**31, 1.5, True):
+        with pytest.raises(ConfigError, match=r'cpu wake-up latency must be an integer in '
+                                              r'\[0, 2147483647\] us \(got'):
+            hold_cpu_wake_latency(bad)
+
+
+def test_nodes_hold_the_wake_latency_they_are_given_and_say_so(ros, wake_device,
+                                                               monkeypatch) -> None:
+    from bearing_monitor.nodes import common
+    from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+
+    off = DiagnosisNode()
+    env = EnvelopeNode(parameter_overrides=[Parameter('cpu_wake_latency_us', value=0)])
+    try:
+        d = env.describe_parameters(['cpu_wake_latency_us'])[0]
+        assert d.read_only and d.integer_range[0].from_value == -1
+        assert off.get_parameter('cpu_wake_latency_us').value == -1
+        assert _requests(wake_device) == [0]
+        values = {kv.key: kv.value for kv in off.statuses()[-1].values}
+        assert values['cpu_wake_latency'] == 'not requested'
+        got = _listen(env, DiagnosticArray, msgs.DIAGNOSTICS_TOPIC, 10)
+        ros.add_node(env)
+        assert spin_until(ros, lambda: got, 5.0)
+        values = {kv.key: kv.value for kv in got[0].status[0].values}
+        assert values['cpu_wake_latency'] == '0 us held'
+    finally:
+        off.destroy_node()
+        env.destroy_node()
+    common.release_cpu_wake_latency()
+    # A system that refuses the request: the node starts and says why.
+    monkeypatch.setattr(common, 'CPU_LATENCY_DEVICE', str(wake_device.parent / 'none'))
+    diag = DiagnosisNode(parameter_overrides=[Parameter('cpu_wake_latency_us', value=10)])
+    try:
+        values = {kv.key: kv.value for kv in diag.statuses()[-1].values}
+        assert values['cpu_wake_latency'] == (
+            f'10 us not applied: {wake_device.parent / "none"}: No such file or directory')
+    finally:
+        diag.destroy_node()
+
+
+_WAKE_SCRIPT = r'''
+import sys, time
+from bearing_monitor.nodes.common import hold_cpu_wake_latency
+print(repr(hold_cpu_wake_latency(0)), flush=True)
+sys.stdin.readline()
+'''
+
+
+@pytest.mark.timeout(60)
+def test_the_kernel_sees_the_wake_latency_request_while_the_process_lives() -> None:
+    """On the real device: held while the process runs, gone when it exits (or refused
+    with the device named, where this user may not write it)."""
+    import os
+    import struct
+
+    from bearing_monitor.nodes.common import CPU_LATENCY_DEVICE
+
+    def current() -> int:
+        with open(CPU_LATENCY_DEVICE, 'rb') as f:
+            return struct.unpack('=i', f.read(4))[0]
+
+    readable = os.access(CPU_LATENCY_DEVICE, os.R_OK)
+    before = current() if readable else None
+    proc = subprocess.Popen([sys.executable, '-c', _WAKE_SCRIPT], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        answer = proc.stdout.readline().strip()
+        if os.access(CPU_LATENCY_DEVICE, os.R_OK | os.W_OK):
+            assert answer == "''"
+            assert current() == 0
+        else:
+            assert answer.startswith(repr(CPU_LATENCY_DEVICE + ':')[:-1]), answer
+    finally:
+        proc.communicate('\n', timeout=30)
+    if readable:
+        assert current() == before  # the request ended with the process

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
+import struct
 import sys
 from typing import Any, Callable, Iterable, Mapping
 
@@ -319,6 +321,101 @@ def keep_heap() -> bool:
         return False
     return bool(mallopt(_M_MMAP_THRESHOLD, 32 * 1024 * 1024)
                 and mallopt(_M_TRIM_THRESHOLD, 256 * 1024 * 1024))
+
+
+#: Linux PM QoS interface (kernel Documentation/power/pm_qos_interface.rst): while a
+#: process holds it open with a value written, no CPU enters an idle state slower to
+#: leave than that many microseconds.
+CPU_LATENCY_DEVICE = '/dev/cpu_dma_latency'
+#: The request this process holds: ``{'fd': int, 'us': int}`` (empty when none).
+_wake_request: dict[str, int] = {}
+
+
+def hold_cpu_wake_latency(us: int, *, device: str | None = None) -> str:
+    """Keep every CPU out of idle states that take longer than ``us`` to leave, until exit.
+
+    A node that sleeps between analysis windows wakes up slowly when its CPU
+    has gone to a deep idle state: on the development VM (haltpoll idle,
+    the vCPU halts and the host has to schedule it again) one window's
+    analysis took p50 14.9 / p99 81 ms after 0.5 s of idle against 7.7 /
+    31 ms back to back. A PM QoS request of 0 us makes idle CPUs poll
+    instead: the same analysis after idle then runs as fast as back to back.
+    It is the setting cyclictest and tuned's latency-performance profile make;
+    it costs power (idle CPUs stay awake), not CPU time of this process.
+
+    The request lasts while this process lives (or until
+    :func:`release_cpu_wake_latency`); a second, lower request in the same
+    process lowers it, a higher one is ignored.
+
+    Parameters
+    ----------
+    us : int
+        Largest wake-up latency allowed, microseconds (>= 0).
+    device : str, optional
+        The PM QoS device (:data:`CPU_LATENCY_DEVICE`; tests pass a file).
+
+    Returns
+    -------
+    str
+        ``''`` when the request is held, else why it is not (the device is
+        missing or not writable: it needs root or write access to it).
+
+    Raises
+    ------
+    ConfigError
+        ``us`` is negative or not an integer.
+    """
+    if isinstance(us, bool) or not isinstance(us, int) or not 0 <= us < 2**31:
+        msg = f'cpu wake-up latency must be an integer in [0, 2147483647] us (got {us!r})'
+        raise ConfigError(msg)
+    path = CPU_LATENCY_DEVICE if device is None else device
+    if _wake_request:
+        if _wake_request['us'] <= us:
+            return ''
+        fd = _wake_request['fd']
+    else:
+        try:
+            fd = os.open(path, os.O_WRONLY)
+        except OSError as exc:
+            return f'{path}: {exc.strerror or exc}'
+    try:
+        os.write(fd, struct.pack('=i', us))
+    except OSError as exc:
+        if not _wake_request:
+            os.close(fd)
+        return f'{path}: {exc.strerror or exc}'
+    _wake_request.update(fd=fd, us=us)
+    return ''
+
+
+def release_cpu_wake_latency() -> None:
+    """Drop the request of :func:`hold_cpu_wake_latency` (closing the device ends it)."""
+    if _wake_request:
+        os.close(_wake_request.pop('fd'))
+        _wake_request.clear()
+
+
+def declare_wake_latency(node: Node) -> str:
+    """Declare ``cpu_wake_latency_us`` on ``node`` and apply it; return its status text.
+
+    -1 (the default) leaves the machine's idle policy alone; a value >= 0 is
+    held with :func:`hold_cpu_wake_latency` for the life of the process. A
+    request the system refuses is logged as a warning and the node runs on
+    without it. The returned text goes into the node's diagnostics.
+    """
+    us = int(declare(node, 'cpu_wake_latency_us', -1,
+                     'Hold a PM QoS request (/dev/cpu_dma_latency) keeping CPUs out of idle '
+                     'states slower to leave than this, us; -1 leaves the system as it is. '
+                     'Lowers the latency tail after idle periods at the cost of power',
+                     read_only=True, value_range=(-1, 2**31 - 1)))
+    if us < 0:
+        return 'not requested'
+    why = hold_cpu_wake_latency(us)
+    if why:
+        node.get_logger().warning(f'cpu_wake_latency_us {us} not applied: {why}')
+        return f'{us} us not applied: {why}'
+    node.get_logger().info(f'holding CPU wake-up latency <= {us} us (PM QoS)')
+    return f'{us} us held'
 
 
 def startup_error_line(prog: str, exc: BaseException) -> str:

@@ -29,8 +29,8 @@ from bearing_monitor.core.streaming import (BearingDecision, HysteresisTracker, 
                                             diagnose_window)
 from bearing_monitor.errors import InputError
 from bearing_monitor.nodes.common import (LEVEL_RANK, InputErrors, accepted, config_from_changes,
-                                          declare, declare_config, guarded, make_status, rejected,
-                                          spin_node)
+                                          declare, declare_config, declare_wake_latency, guarded,
+                                          make_status, rejected, spin_node)
 
 TRACKER_RANGES = {'declare_windows': (1, 100), 'clear_windows': (1, 100),
                   'min_confidence': (0.0, 1.0)}
@@ -70,6 +70,7 @@ class DiagnosisNode(Node):
         period = float(declare(self, 'diagnostics_period_s', 1.0,
                                'Period of /diagnostics, s', read_only=True,
                                value_range=(0.05, 60.0)))
+        self._wake_latency = declare_wake_latency(self)
         self._fallback = self._fallback_rig(names, presets, chans, shaft)
         self._rig: RigInfo | None = None
         self._tracker = HysteresisTracker(self._tracker_cfg)
@@ -235,7 +236,8 @@ class DiagnosisNode(Node):
         self._reported_bad = self._errors.total
         values = {'windows': self._windows, 'incomplete_windows': self._incomplete,
                   'latency_ms': self._latency_ms,
-                  'rig_source': self.rig.source, 'data_timeout_s': self._timeout_s}
+                  'rig_source': self.rig.source, 'data_timeout_s': self._timeout_s,
+                  'cpu_wake_latency': self._wake_latency}
         values.update(self._errors.values())
         level = 'WARN' if new_bad else 'OK'
         text = (f'{self._errors.total} malformed messages' if self._errors.total

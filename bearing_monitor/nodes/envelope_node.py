@@ -26,8 +26,8 @@ from bearing_monitor.core.analysis import AnalysisConfig
 from bearing_monitor.core.streaming import (StreamConfig, WindowBuffer, analyze_stream_window,
                                             window_status)
 from bearing_monitor.nodes.common import (InputErrors, accepted, config_from_changes, declare,
-                                          declare_config, guarded, make_status, rejected,
-                                          spin_node)
+                                          declare_config, declare_wake_latency, guarded,
+                                          make_status, rejected, spin_node)
 
 STREAM_RANGES = {'window_s': (0.01, 60.0), 'overlap': (0.0, 0.95)}
 #: Descriptor ranges of AnalysisConfig fields (the dataclass still validates).
@@ -55,6 +55,7 @@ class EnvelopeNode(Node):
         period = float(declare(self, 'diagnostics_period_s', 1.0,
                                'Period of the input status on /diagnostics, s',
                                read_only=True, value_range=(0.05, 60.0)))
+        self._wake_latency = declare_wake_latency(self)
         self._buffer = WindowBuffer(self._stream)
         self._errors = InputErrors(self)
         self._units = 'm/s^2'
@@ -184,7 +185,7 @@ class EnvelopeNode(Node):
                   'out_of_order_blocks': c.out_of_order_blocks, 'restarts': c.restarts,
                   'analysis_ms': self._analysis_ms, 'analysis_errors': self._analysis_errors,
                   'window_s': self._stream.window_s,
-                  'overlap': self._stream.overlap}
+                  'overlap': self._stream.overlap, 'cpu_wake_latency': self._wake_latency}
         values.update(self._errors.values())
         arr = DiagnosticArray(status=[make_status('bearing_monitor: envelope input',
                                                   'envelope_node', level, text, values)])

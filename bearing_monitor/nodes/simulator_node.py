@@ -31,7 +31,7 @@ from bearing_monitor.core.simulator import Simulator, SimulatorConfig
 from bearing_monitor.core.streaming import RigInfo
 from bearing_monitor.errors import SimulationError
 from bearing_monitor.nodes.common import (accepted, config_from_changes, declare, declare_config,
-                                          make_status, rejected, spin_node)
+                                          declare_wake_latency, make_status, rejected, spin_node)
 
 #: Parameter ranges of SimulatorConfig fields (the dataclass still validates).
 RANGES = {
@@ -83,6 +83,7 @@ class SimulatorNode(Node):
         period = float(declare(self, 'info_period_s', 1.0,
                                'Period of /bearing/rig, /bearing/truth and /diagnostics, s',
                                read_only=True, value_range=(0.05, 60.0)))
+        self._wake_latency = declare_wake_latency(self)
         self._sim = Simulator(self._config)
         self._fs = float(self._sim.sample_rate_hz)
         self._pending: SimulatorConfig | None = None
@@ -227,7 +228,8 @@ class SimulatorNode(Node):
         status = make_status('bearing_monitor: simulator', 'simulator', level, text, {
             'model': self._config.model, 'blocks': self._seq, 'simulated_s': sim_s,
             'speedup': self._speedup, 'model_real_time_factor': rtf, 'behind_s': behind_s,
-            'front_defect': self._config.front_defect, 'rear_defect': self._config.rear_defect})
+            'front_defect': self._config.front_defect, 'rear_defect': self._config.rear_defect,
+            'cpu_wake_latency': self._wake_latency})
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)
