@@ -1,9 +1,10 @@
 """Benchmark of the live node set: CPU, window-to-diagnosis latency, highest speed-up.
 
-Runs the simulator, envelope and diagnosis nodes as three processes
-(``sys.executable -m bearing_monitor.nodes.<node>``; ``--deployment monitor``:
-the three in one process, ``bearing_monitor.nodes.monitor``) on a private ROS
-domain and listens from this process.
+Runs the simulator, envelope and diagnosis nodes composed in one process
+(``sys.executable -m bearing_monitor.nodes.monitor``, one executor: the
+low-latency deployment, as ROS 2 composition is) or, with ``--deployment
+processes``, as three processes (``-m bearing_monitor.nodes.<node>``), on a
+private ROS domain, and listens from this process.
 
 * cpu_percent: CPU time of the node processes (utime + stime from /proc) over
   a measurement interval at 10 kHz x 4 channels in real time, in percent of
@@ -33,7 +34,7 @@ analysed in this process, back to back and then idle between windows at the
 node's cadence (0.5 s).
 
 Usage: ``python benchmarks/pipeline.py [--seconds 20] [--max 64]
-[--deployment processes|monitor] [--cpu-wake-latency-us 0] [--compare]``;
+[--deployment monitor|processes] [--cpu-wake-latency-us 0] [--compare]``;
 the last stdout line is ``{"cpu_percent", "latency_p99_ms", "max_speedup"}``.
 """
 
@@ -309,8 +310,9 @@ def main() -> int:
     parser.add_argument('--seconds', type=float, default=20.0,
                         help='measurement interval of the real-time run, s')
     parser.add_argument('--max', type=float, default=64.0, help='highest speed-up to try')
-    parser.add_argument('--deployment', choices=('processes', 'monitor'), default='processes',
-                        help='three node processes (default) or the one-process monitor')
+    parser.add_argument('--deployment', choices=('monitor', 'processes'), default='monitor',
+                        help='the three nodes composed in one process (monitor, default) or '
+                             'as three processes')
     parser.add_argument('--cpu-wake-latency-us', type=int, default=0, metavar='US',
                         help='the nodes\' cpu_wake_latency_us (PM QoS request held while '
                              'they run; default 0, as cyclictest does; -1 leaves the '
