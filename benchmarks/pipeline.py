@@ -131,7 +131,8 @@ class Listener:
         self.envelope_stage: list[float] = []
         self.diagnosis_stage: list[float] = []
         self.windows = 0
-        self.window_seqs: list[int] = []
+        self.window_seqs: list[int] = []  # of every /bearing/fault_frequency message
+        self.status_seqs: list[int] = []  # of every window the envelope node published
         self.blocks = 0
         self.values: dict[str, dict[str, str]] = {}
 
@@ -146,9 +147,9 @@ class Listener:
         now = time.monotonic()
         f = self.msgs.msg_to_fault_frequency(m)
         self.windows += 1
+        self.window_seqs.append(f.window_seq)
         t0 = self.block_arrival.get(f.stamp_ns)
         if t0 is not None:
-            self.window_seqs.append(f.window_seq)
             self.latencies.append(1e-6 * (info['source_timestamp'] - t0[1]))
             self.arrival_latencies.append(1e3 * (now - t0[0]))
             t1 = self.status_published.get(f.stamp_ns)
@@ -159,6 +160,7 @@ class Listener:
 
     def _on_status(self, m, info) -> None:
         status = json.loads(m.data)
+        self.status_seqs.append(int(status.get('window_seq', -1)))
         self.analysis_ms.append(float(status.get('analysis_ms', 'nan')))
         self.status_published[int(status.get('stamp_ns', -1))] = info['source_timestamp']
 
@@ -172,25 +174,33 @@ class Listener:
             self.executor.spin_once(timeout_sec=0.02)
 
 
-def _keeps_up(seqs: list[int], latencies: list[float], hop_s: float) -> tuple[bool, str]:
+def _keeps_up(seqs: list[int], published: list[int], latencies: list[float],
+              hop_s: float) -> tuple[bool, str]:
     """Every window of the interval diagnosed, and the latency not growing with time.
 
-    A node set that falls behind builds a backlog: windows go missing from the
-    sequence, or the latency climbs from the first third of the run to the
-    last. Keeping up allows the last third's median one window hop (wall
-    time) above the first third's.
+    A node set that falls behind builds a backlog: windows the envelope node
+    published go undiagnosed (or missing from the sequence), or the latency
+    climbs from the first third of the run to the last. Keeping up allows
+    the last third's median one window hop (wall time) above the first
+    third's, at least 20 ms and at most 100 ms.
     """
-    if len(seqs) < 6:
-        return False, f'only {len(seqs)} windows diagnosed'
-    missing = (max(seqs) - min(seqs) + 1) - len(set(seqs))
-    if missing:
-        return False, f'{missing} windows of seq {min(seqs)}..{max(seqs)} not diagnosed'
+    if len(latencies) < 6:
+        return False, f'only {len(latencies)} windows diagnosed'
+    first_seq = min(seqs)
+    missing = sorted(set(range(first_seq, max(seqs) + 1)) - set(seqs))
+    # the newest two published windows may still be in flight when the run ends
+    newest = max(published, default=first_seq) - 2
+    undiagnosed = sorted({q for q in published if first_seq <= q <= newest} - set(seqs))
+    if missing or undiagnosed:
+        lost = sorted(set(missing) | set(undiagnosed))
+        return False, f'{len(lost)} windows not diagnosed (seq {lost[0]}..{lost[-1]})'
     third = len(latencies) // 3
     first = float(np.median(latencies[:third]))
     last = float(np.median(latencies[-third:]))
+    allowed = min(max(1e3 * hop_s, 20.0), 100.0)
     growth = f'median latency {first:.0f} -> {last:.0f} ms'
-    if last > first + 1e3 * hop_s:
-        return False, growth + f' (grows by more than the {1e3 * hop_s:.0f} ms hop)'
+    if last > first + allowed:
+        return False, growth + f' (grows by more than {allowed:.0f} ms)'
     return True, growth
 
 
@@ -220,8 +230,8 @@ def _run(listener: Listener, speedup: float, seconds: float, deployment: str, wa
 
     def pct(a: np.ndarray, q: float) -> float:
         return float(np.percentile(a, q)) if a.size else float('nan')
-    expected_windows = listener.blocks * 1000 / 10000.0 / 0.5  # one window per 0.5 s of data
-    keeps_up, why = _keeps_up(listener.window_seqs, listener.latencies, 0.5 / speedup)
+    keeps_up, why = _keeps_up(listener.window_seqs, listener.status_seqs, listener.latencies,
+                              0.5 / speedup)
     held = sorted({v['cpu_wake_latency'] for v in listener.values.values()
                    if 'cpu_wake_latency' in v})
     return {
@@ -239,7 +249,6 @@ def _run(listener: Listener, speedup: float, seconds: float, deployment: str, wa
         'analysis_p50_ms': float(np.percentile(ana, 50)) if ana.size else float('nan'),
         'analysis_p99_ms': float(np.percentile(ana, 99)) if ana.size else float('nan'),
         'windows': listener.windows,
-        'expected_windows': expected_windows,
         'lost_blocks': int(env.get('lost_blocks', '-1')),
         'envelope_windows': int(env.get('windows', '-1')),
         'diagnosed_windows': int(diag.get('windows', '-1')),
@@ -297,7 +306,7 @@ def _realtime_line(rt: dict) -> str:
             f'diagnosis publication (as received here: p50 {rt["arrival_p50_ms"]:.1f} ms, p99 '
             f'{rt["arrival_p99_ms"]:.1f} ms; envelope analysis p50 {rt["analysis_p50_ms"]:.1f} '
             f'ms, p99 {rt["analysis_p99_ms"]:.1f} ms), lost blocks {rt["lost_blocks"]}; '
-            f'CPU wake-up latency: {rt["cpu_wake_latency"]}\n'
+            f'CPU wake-up latency: {rt["cpu_wake_latency"]}; {rt["keeps_up_why"]}\n'
             f'  stages: block published -> window status published (DDS hop, analysis, '
             f'spectra) p50 {rt["envelope_stage_p50_ms"]:.1f} ms, p99 '
             f'{rt["envelope_stage_p99_ms"]:.1f} ms; -> diagnosis published (DDS hop of the '
@@ -321,10 +330,14 @@ def main() -> int:
                         help='also run the real-time interval with -1 (the untuned system) '
                              'and print it for comparison')
     args = parser.parse_args()
-    if not args.seconds > 0 or not args.max >= 1:
-        parser.error(f'--seconds must be > 0 and --max >= 1 (got {args.seconds}, {args.max})')
-    if args.cpu_wake_latency_us < -1:
-        parser.error(f'--cpu-wake-latency-us must be >= -1 (got {args.cpu_wake_latency_us})')
+    if not args.seconds >= 5 or not args.max >= 1:
+        parser.error(f'--seconds must be >= 5 (ten windows) and --max >= 1 (got '
+                     f'{args.seconds}, {args.max})')
+    if not -1 <= args.cpu_wake_latency_us < 2**31:
+        parser.error(f'--cpu-wake-latency-us must be in [-1, 2147483647] (got '
+                     f'{args.cpu_wake_latency_us})')
+    if args.compare and args.cpu_wake_latency_us < 0:
+        parser.error('--compare compares against --cpu-wake-latency-us -1: give a value >= 0')
     os.environ.setdefault('ROS_DOMAIN_ID', str(90 + os.getpid() % 9))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     import rclpy
@@ -340,7 +353,10 @@ def main() -> int:
     probe = _wake_probe()
     ref = _reference()
     release_cpu_wake_latency()
-    print(f'machine, a 10 ms periodic sleep for 10 s (cyclictest-like): wakes late by p50 '
+    setting = (f'cpu wake-up latency {args.cpu_wake_latency_us} us held' if
+               args.cpu_wake_latency_us >= 0 and not why else 'untuned')
+    print(f'machine ({setting}), a 10 ms periodic sleep for 10 s (cyclictest-like): wakes '
+          f'late by p50 '
           f'{probe["p50_ms"]:.2f} ms, p99 {probe["p99_ms"]:.1f} ms, max {probe["max_ms"]:.1f} '
           f'ms; {probe["over_50_ms"]} of {probe["n"]} wake-ups > 50 ms late', flush=True)
     print(f'reference, one window analysed in this process: back to back p50 '

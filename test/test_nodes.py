@@ -595,18 +595,24 @@ def _requests(dev: pathlib.Path) -> list[int]:
 
 def test_cpu_wake_latency_is_written_lowered_never_raised(wake_device) -> None:
     from bearing_monitor.errors import ConfigError
-    from bearing_monitor.nodes.common import hold_cpu_wake_latency, release_cpu_wake_latency
+    from bearing_monitor.nodes.common import (held_cpu_wake_latency, hold_cpu_wake_latency,
+                                              release_cpu_wake_latency)
 
     assert hold_cpu_wake_latency(50) == ''
+    assert held_cpu_wake_latency() == 50
     assert _requests(wake_device) == [50]  # the kernel's format: one native s32, us
     assert hold_cpu_wake_latency(100) == ''  # a looser request keeps the held one
     assert _requests(wake_device) == [50]
     assert hold_cpu_wake_latency(0) == ''  # a tighter one rewrites it on the same fd
     assert _requests(wake_device) == [50, 0]
     release_cpu_wake_latency()
+    assert held_cpu_wake_latency() is None
     missing = wake_device.parent / 'no' / 'device'
     why = hold_cpu_wake_latency(0, device=str(missing))
     assert why == f'{missing}: No such file or directory'
+    # opened, but the write fails: the reason is given and nothing is held
+    assert hold_cpu_wake_latency(0, device='/dev/full') == '/dev/full: No space left on device'
+    assert held_cpu_wake_latency() is None
     for bad in (-1, 2**31, 1.5, True):
         with pytest.raises(ConfigError, match=r'cpu wake-up latency must be an integer in '
                                               r'\[0, 2147483647\] us \(got'):
@@ -627,7 +633,8 @@ def test_nodes_hold_the_wake_latency_they_are_given_and_say_so(ros, wake_device,
         assert off.get_parameter('cpu_wake_latency_us').value == -1
         assert _requests(wake_device) == [0]
         values = {kv.key: kv.value for kv in off.statuses()[-1].values}
-        assert values['cpu_wake_latency'] == 'not requested'
+        # the node asked for nothing, but shares the process that holds 0
+        assert values['cpu_wake_latency'] == 'not requested (this process holds 0 us)'
         got = _listen(env, DiagnosticArray, msgs.DIAGNOSTICS_TOPIC, 10)
         ros.add_node(env)
         assert spin_until(ros, lambda: got, 5.0)
@@ -646,12 +653,20 @@ def test_nodes_hold_the_wake_latency_they_are_given_and_say_so(ros, wake_device,
             f'10 us not applied: {wake_device.parent / "none"}: No such file or directory')
     finally:
         diag.destroy_node()
+    assert common.held_cpu_wake_latency() is None
+    assert common.hold_cpu_wake_latency(0, device=str(wake_device)) == ''
+    diag = DiagnosisNode(parameter_overrides=[Parameter('cpu_wake_latency_us', value=50)])
+    try:  # a looser request than the process' own: the status says which one is in force
+        values = {kv.key: kv.value for kv in diag.statuses()[-1].values}
+        assert values['cpu_wake_latency'] == '50 us requested, 0 us held'
+    finally:
+        diag.destroy_node()
 
 
 _WAKE_SCRIPT = r'''
 import sys, time
 from bearing_monitor.nodes.common import hold_cpu_wake_latency
-print(repr(hold_cpu_wake_latency(0)), flush=True)
+print(repr(hold_cpu_wake_latency(7)), flush=True)
 sys.stdin.readline()
 '''
 
@@ -671,13 +686,16 @@ def test_the_kernel_sees_the_wake_latency_request_while_the_process_lives() -> N
 
     readable = os.access(CPU_LATENCY_DEVICE, os.R_OK)
     before = current() if readable else None
+    if before is not None and before <= 7:
+        pytest.fail(f'another process holds a PM QoS request of {before} us (a benchmark?): '
+                    f'this test cannot see its own 7 us request under it; stop that process')
     proc = subprocess.Popen([sys.executable, '-c', _WAKE_SCRIPT], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True)
     try:
         answer = proc.stdout.readline().strip()
         if os.access(CPU_LATENCY_DEVICE, os.R_OK | os.W_OK):
             assert answer == "''"
-            assert current() == 0
+            assert current() == 7
         else:
             assert answer.startswith(repr(CPU_LATENCY_DEVICE + ':')[:-1]), answer
     finally:

@@ -340,12 +340,13 @@ def hold_cpu_wake_latency(us: int, *, device: str | None = None) -> str:
     analysis took p50 14.9 / p99 81 ms after 0.5 s of idle against 7.7 /
     31 ms back to back. A PM QoS request of 0 us makes idle CPUs poll
     instead: the same analysis after idle then runs as fast as back to back.
-    It is the setting cyclictest and tuned's latency-performance profile make;
-    it costs power (idle CPUs stay awake), not CPU time of this process.
+    cyclictest holds the same request while it measures (tuned's
+    latency-performance profile makes a similar one); it costs power (idle
+    CPUs stay awake), not CPU time of this process.
 
     The request lasts while this process lives (or until
     :func:`release_cpu_wake_latency`); a second, lower request in the same
-    process lowers it, a higher one is ignored.
+    process lowers it (on the device first opened), a higher one is ignored.
 
     Parameters
     ----------
@@ -391,31 +392,50 @@ def hold_cpu_wake_latency(us: int, *, device: str | None = None) -> str:
 def release_cpu_wake_latency() -> None:
     """Drop the request of :func:`hold_cpu_wake_latency` (closing the device ends it)."""
     if _wake_request:
-        os.close(_wake_request.pop('fd'))
+        fd = _wake_request['fd']
         _wake_request.clear()
+        os.close(fd)
 
 
-def declare_wake_latency(node: Node) -> str:
-    """Declare ``cpu_wake_latency_us`` on ``node`` and apply it; return its status text.
+def held_cpu_wake_latency() -> int | None:
+    """The wake-up latency this process holds, us (None: no request)."""
+    return _wake_request.get('us')
+
+
+def declare_wake_latency(node: Node) -> Callable[[], str]:
+    """Declare ``cpu_wake_latency_us`` on ``node`` and apply it.
 
     -1 (the default) leaves the machine's idle policy alone; a value >= 0 is
     held with :func:`hold_cpu_wake_latency` for the life of the process. A
     request the system refuses is logged as a warning and the node runs on
-    without it. The returned text goes into the node's diagnostics.
+    without it.
+
+    Returns
+    -------
+    callable
+        Gives the text for the node's diagnostics, with what the process
+        holds now (several nodes in one process share the lowest request).
     """
     us = int(declare(node, 'cpu_wake_latency_us', -1,
                      'Hold a PM QoS request (/dev/cpu_dma_latency) keeping CPUs out of idle '
                      'states slower to leave than this, us; -1 leaves the system as it is. '
                      'Lowers the latency tail after idle periods at the cost of power',
                      read_only=True, value_range=(-1, 2**31 - 1)))
-    if us < 0:
-        return 'not requested'
-    why = hold_cpu_wake_latency(us)
+    why = hold_cpu_wake_latency(us) if us >= 0 else ''
     if why:
         node.get_logger().warning(f'cpu_wake_latency_us {us} not applied: {why}')
-        return f'{us} us not applied: {why}'
-    node.get_logger().info(f'holding CPU wake-up latency <= {us} us (PM QoS)')
-    return f'{us} us held'
+    elif us >= 0:
+        node.get_logger().info(f'holding CPU wake-up latency <= {us} us (PM QoS)')
+
+    def status() -> str:
+        held = held_cpu_wake_latency()
+        if us < 0:
+            return 'not requested' if held is None else \
+                f'not requested (this process holds {held} us)'
+        if why and held is None:
+            return f'{us} us not applied: {why}'
+        return f'{us} us held' if held == us else f'{us} us requested, {held} us held'
+    return status
 
 
 def startup_error_line(prog: str, exc: BaseException) -> str:

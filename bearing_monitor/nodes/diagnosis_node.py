@@ -237,7 +237,7 @@ class DiagnosisNode(Node):
         values = {'windows': self._windows, 'incomplete_windows': self._incomplete,
                   'latency_ms': self._latency_ms,
                   'rig_source': self.rig.source, 'data_timeout_s': self._timeout_s,
-                  'cpu_wake_latency': self._wake_latency}
+                  'cpu_wake_latency': self._wake_latency()}
         values.update(self._errors.values())
         level = 'WARN' if new_bad else 'OK'
         text = (f'{self._errors.total} malformed messages' if self._errors.total

@@ -185,7 +185,7 @@ class EnvelopeNode(Node):
                   'out_of_order_blocks': c.out_of_order_blocks, 'restarts': c.restarts,
                   'analysis_ms': self._analysis_ms, 'analysis_errors': self._analysis_errors,
                   'window_s': self._stream.window_s,
-                  'overlap': self._stream.overlap, 'cpu_wake_latency': self._wake_latency}
+                  'overlap': self._stream.overlap, 'cpu_wake_latency': self._wake_latency()}
         values.update(self._errors.values())
         arr = DiagnosticArray(status=[make_status('bearing_monitor: envelope input',
                                                   'envelope_node', level, text, values)])

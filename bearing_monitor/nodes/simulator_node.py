@@ -229,7 +229,7 @@ class SimulatorNode(Node):
             'model': self._config.model, 'blocks': self._seq, 'simulated_s': sim_s,
             'speedup': self._speedup, 'model_real_time_factor': rtf, 'behind_s': behind_s,
             'front_defect': self._config.front_defect, 'rear_defect': self._config.rear_defect,
-            'cpu_wake_latency': self._wake_latency})
+            'cpu_wake_latency': self._wake_latency()})
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)
