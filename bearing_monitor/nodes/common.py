@@ -339,7 +339,9 @@ def hold_cpu_wake_latency(us: int, *, device: str | None = None) -> str:
     the vCPU halts and the host has to schedule it again) one window's
     analysis took p50 14.9 / p99 81 ms after 0.5 s of idle against 7.7 /
     31 ms back to back. A PM QoS request of 0 us makes idle CPUs poll
-    instead: the same analysis after idle then runs as fast as back to back.
+    instead: the same analysis after idle then runs about as fast as back to
+    back (p50 6-10 ms there), and the node set used 7-9 % of a core instead
+    of 12-16 % in most runs.
     cyclictest holds the same request while it measures (tuned's
     latency-performance profile makes a similar one); it costs power (idle
     CPUs stay awake), not CPU time of this process.
