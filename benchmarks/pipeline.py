@@ -133,7 +133,6 @@ class Listener:
         self.windows = 0
         self.window_seqs: list[int] = []  # of every /bearing/fault_frequency message
         self.status_seqs: list[int] = []  # of every window the envelope node published
-        self.blocks = 0
         self.values: dict[str, dict[str, str]] = {}
 
     # Two-argument callbacks get rclpy's message info: source_timestamp (set by
@@ -141,7 +140,6 @@ class Listener:
     def _on_block(self, m, info) -> None:
         stamp = int(m.layout.dim[1].label.rsplit('stamp_ns=', 1)[1])
         self.block_arrival[stamp] = (time.monotonic(), info['source_timestamp'])
-        self.blocks += 1
 
     def _on_fault(self, m, info) -> None:
         now = time.monotonic()
