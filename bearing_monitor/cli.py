@@ -6,7 +6,8 @@ dispatches, so commands are imported lazily (``bearing-monitor analyze``
 must not pay for rclpy or numba compilation it does not use).
 
 Exit codes: 0 success, 1 the job ran but failed, 2 bad input (one line on
-stderr naming the problem), 130 interrupted.
+stderr naming the problem), 3 nothing could be assessed (``analyze``: the
+answer is ``unknown``), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-from typing import Sequence
+from collections.abc import Sequence
+from types import ModuleType
+from typing import NoReturn
 
 from bearing_monitor import __version__
 from bearing_monitor.errors import BearingMonitorError
@@ -31,14 +34,14 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def _load(module: str):
+def _load(module: str) -> ModuleType:
     return importlib.import_module(f'bearing_monitor.commands.{module}')
 
 
 class _Parser(argparse.ArgumentParser):
     """argparse with the house error format: one line on stderr, exit status 2."""
 
-    def error(self, message: str):
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f'{self.prog}: {message} (see {self.prog} --help)\n')
 
 

@@ -19,10 +19,11 @@ import time
 
 import numpy as np
 
-from bearing_monitor.core.analysis import analyze_window, diagnose
-from bearing_monitor.core.bearing import bearing_preset
-from bearing_monitor.core.spectra import amplitude_spectrum
-from bearing_monitor.core.speed import estimate_shaft_speed
+from bearing_monitor.core.diagnosis.analysis import analyze_window
+from bearing_monitor.core.diagnosis.diagnose import diagnose
+from bearing_monitor.core.dsp.spectra import amplitude_spectrum
+from bearing_monitor.core.dsp.speed import estimate_shaft_speed
+from bearing_monitor.core.physics.bearing import bearing_preset
 
 DATA = pathlib.Path(__file__).resolve().parents[1] / '..' / 'shared' / 'data'
 

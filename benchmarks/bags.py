@@ -9,7 +9,7 @@ up front. Timed (best of ``--repeat``):
   serialized messages and closing the bag (0.5 s CRC'd chunks, metadata.yaml);
 * ``read``: :func:`bearing_monitor.bag.reader.open_bag` + ``messages()``, the
   tolerant reader (every chunk decompressed and CRC-checked), bytes only;
-* ``decode``: :func:`bearing_monitor.bag.reader.read_stream`, i.e. read plus
+* ``decode``: :func:`bearing_monitor.bag.stream.read_stream`, i.e. read plus
   decoding every block into float64 arrays (what ``analyze BAG`` needs);
 * ``raw_write`` / ``raw_read``: rosbags' own rosbag2 MCAP writer
   (``Writer(version=9, storage_plugin=MCAP)``) and reader on the same bytes,
@@ -42,21 +42,25 @@ NAMES = ('s1', 's2', 's3', 's4')
 
 
 def _messages() -> list[tuple[str, int, bytes]]:
-    from bearing_monitor import msgs
-    from bearing_monitor.commands.import_ import IMPORT_EPOCH_NS, canonical_cdr
+    from bearing_monitor.bag.stream import IMPORT_EPOCH_NS, array_cdr, string_cdr
+    from bearing_monitor.core.stream.blocks import AccelBlock, RigInfo
+    from bearing_monitor.wire.arrays import encode_accel
+    from bearing_monitor.wire.payloads import encode_json
+    from bearing_monitor.wire.topics import ACCEL, RIG, in_namespace
+
+    accel_topic, rig_topic = in_namespace(ACCEL), in_namespace(RIG)
 
     rng = np.random.default_rng(0)
     rig = {'shaft_hz': 25.0, 'sample_rate_hz': FS, 'channels': list(NAMES), 'units': 'm/s^2',
            'bearings': {'front': {'preset': '6206', 'channels': ['s1', 's2']},
                         'rear': {'preset': '6206', 'channels': ['s3', 's4']}},
            'source': 'benchmark'}
-    out = [(msgs.RIG_TOPIC, IMPORT_EPOCH_NS, canonical_cdr(msgs.rig_to_msg(rig)))]
+    out = [(rig_topic, IMPORT_EPOCH_NS, string_cdr(encode_json(RigInfo.from_dict(rig).to_dict())))]
     for k in range(int(SECONDS * FS / BLOCK)):
         stamp = IMPORT_EPOCH_NS + int(round(((k + 1) * BLOCK - 1) / FS * 1e9))
         block = rng.standard_normal((4, BLOCK))
-        out.append((msgs.ACCEL_TOPIC, stamp,
-                    canonical_cdr(msgs.accel_to_msg(block, fs_hz=FS, channel_names=NAMES,
-                                                    seq=k, stamp_ns=stamp))))
+        out.append((accel_topic, stamp,
+                    array_cdr(encode_accel(AccelBlock(block, FS, NAMES, k, stamp)))))
     return out
 
 
@@ -78,7 +82,8 @@ def main() -> None:
     from rosbags.rosbag2 import Reader, Writer
     from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 
-    from bearing_monitor.bag.reader import open_bag, read_stream
+    from bearing_monitor.bag.reader import open_bag
+    from bearing_monitor.bag.stream import read_stream
     from bearing_monitor.bag.writer import BagWriter, qos_profile
 
     messages = _messages()

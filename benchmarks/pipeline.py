@@ -102,24 +102,26 @@ class Listener:
     """Probe node: block and window arrival times, node counters from /diagnostics."""
 
     def __init__(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import Float32MultiArray, String
 
         from bearing_monitor import msgs
+        from bearing_monitor.wire import topics
+        from bearing_monitor.wire.arrays import decode_fault_frequency
 
-        self.msgs = msgs
+        self.decode_fault_frequency = decode_fault_frequency
         self.node = rclpy.create_node('pipeline_benchmark')
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.reset()
-        self.node.create_subscription(Float32MultiArray, msgs.ACCEL_TOPIC, self._on_block,
+        self.node.create_subscription(Float32MultiArray, topics.ACCEL, self._on_block,
                                       msgs.accel_qos(1000))
-        self.node.create_subscription(Float32MultiArray, msgs.FAULT_FREQUENCY_TOPIC,
+        self.node.create_subscription(Float32MultiArray, topics.FAULT_FREQUENCY,
                                       self._on_fault, msgs.accel_qos(1000))
-        self.node.create_subscription(DiagnosticArray, msgs.DIAGNOSTICS_TOPIC, self._on_diag, 50)
-        self.node.create_subscription(String, msgs.WINDOW_STATUS_TOPIC, self._on_status,
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 50)
+        self.node.create_subscription(String, topics.WINDOW_STATUS, self._on_status,
                                       msgs.accel_qos(1000))
 
     def reset(self) -> None:
@@ -143,7 +145,7 @@ class Listener:
 
     def _on_fault(self, m, info) -> None:
         now = time.monotonic()
-        f = self.msgs.msg_to_fault_frequency(m)
+        f = self.decode_fault_frequency(m)
         self.windows += 1
         self.window_seqs.append(f.window_seq)
         t0 = self.block_arrival.get(f.stamp_ns)
@@ -217,9 +219,9 @@ def _run(listener: Listener, speedup: float, seconds: float, deployment: str, wa
         listener.spin(1.5)  # the last windows and one more /diagnostics
     finally:
         _stop(procs)
-    env = listener.values.get('bearing_monitor: envelope input', {})
-    sim = listener.values.get('bearing_monitor: simulator', {})
-    diag = listener.values.get('bearing_monitor: diagnosis input', {})
+    env = listener.values.get('/envelope_node: input', {})
+    sim = listener.values.get('/simulator_node: simulator', {})
+    diag = listener.values.get('/diagnosis_node: input', {})
     lat = np.asarray(listener.latencies)
     arr = np.asarray(listener.arrival_latencies)
     ana = np.asarray(listener.analysis_ms)
@@ -277,8 +279,8 @@ def _wake_probe(seconds: float = 10.0, period_s: float = 0.01) -> dict[str, floa
 
 def _reference(repeats: int = 30) -> dict[str, float]:
     """Analysis time of one window, back to back and at the node's cadence, ms."""
-    from bearing_monitor.core.analysis import AnalysisConfig, analyze_window
-    from bearing_monitor.core.simulator import Simulator, SimulatorConfig
+    from bearing_monitor.core.diagnosis.analysis import AnalysisConfig, analyze_window
+    from bearing_monitor.core.physics.simulator import Simulator, SimulatorConfig
 
     x = Simulator(SimulatorConfig()).generate(10_000)
     names = [f's{i + 1}' for i in range(x.shape[0])]
@@ -340,17 +342,17 @@ def main() -> int:
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     import rclpy
 
-    from bearing_monitor.nodes.common import hold_cpu_wake_latency, release_cpu_wake_latency
+    from bearing_monitor.nodes.tuning import PROCESS_WAKE_REQUEST
 
     # The references run under the nodes' setting (held here, then dropped).
-    why = hold_cpu_wake_latency(args.cpu_wake_latency_us) if args.cpu_wake_latency_us >= 0 \
-        else ''
+    why = PROCESS_WAKE_REQUEST.hold(args.cpu_wake_latency_us) \
+        if args.cpu_wake_latency_us >= 0 else ''
     if why:
         print(f'warning: cpu wake-up latency request refused here ({why}); the nodes will '
               f'report the same', file=sys.stderr, flush=True)
     probe = _wake_probe()
     ref = _reference()
-    release_cpu_wake_latency()
+    PROCESS_WAKE_REQUEST.release()
     setting = (f'cpu wake-up latency {args.cpu_wake_latency_us} us held' if
                args.cpu_wake_latency_us >= 0 and not why else 'untuned')
     print(f'machine ({setting}), a 10 ms periodic sleep for 10 s (cyclictest-like): wakes '

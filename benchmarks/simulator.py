@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-from bearing_monitor.core import contact
-from bearing_monitor.core.simulator import Simulator, SimulatorConfig
+from bearing_monitor.core.physics import contact
+from bearing_monitor.core.physics.simulator import Simulator, SimulatorConfig
 
 SECONDS = 10.0
 

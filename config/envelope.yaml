@@ -1,6 +1,8 @@
-# envelope_node parameters. window_s / overlap: bearing_monitor.core.streaming.StreamConfig;
-# the others: bearing_monitor.core.analysis.AnalysisConfig (same names, same validation).
-envelope_node:
+# envelope_node parameters, for the node in any namespace (/**/envelope_node). window_s /
+# overlap: core.stream.windows.StreamConfig; band_selection .. iso_support:
+# core.diagnosis.analysis.AnalysisConfig; the rest: stages.envelope.EnvelopeSettings (the
+# dataclasses validate every value, with the bounds the parameter descriptors show).
+/**/envelope_node:
   ros__parameters:
     window_s: 1.0               # analysis window, s (>= 0.5 s: the analysis needs 2 Hz bins)
     overlap: 0.5                # fraction shared by consecutive windows -> a window every 0.5 s
@@ -16,4 +18,7 @@ envelope_node:
     iso_group: 2
     iso_support: rigid
     qos_depth: 100
+    data_timeout_s: 5.0         # no accel block for this long -> STALE
+    warn_hold_s: 3.0            # a loss, restart or refused message keeps WARN this long
+    hardware_id: ''             # names the rig in /diagnostics; '' = from the namespace
     cpu_wake_latency_us: -1     # >= 0: hold a PM QoS request (docs/nodes.md), -1: off

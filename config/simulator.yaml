@@ -1,7 +1,8 @@
 # simulator_node parameters (ros2 run bearing_monitor simulator_node --ros-args --params-file ...)
-# Every field of bearing_monitor.core.simulator.SimulatorConfig is a parameter of the same
-# name; those not listed keep the dataclass default. SI units.
-simulator_node:
+# for the node in any namespace (/**/simulator_node). Every field of
+# core.physics.simulator_config.SimulatorConfig and nodes.simulator_node.SimulatorSettings is a
+# parameter of the same name; those not listed keep the dataclass default. SI units.
+/**/simulator_node:
   ros__parameters:
     model: contact              # contact | paper (read-only)
     bearing: '6206'             # preset for both bearings (read-only)
@@ -19,6 +20,7 @@ simulator_node:
     sample_rate_hz: 10000.0     # read-only
     block_samples: 1000         # samples per channel per /bearing/accel block (read-only)
     speedup: 1.0                # simulated seconds per wall-clock second
-    publish_clock: true         # simulated time on /clock (for use_sim_time subscribers)
+    publish_clock: false        # true: simulated time on /clock (one simulator per graph!)
+    hardware_id: ''             # names the rig in /diagnostics; '' = from the namespace
     qos_depth: 0                # 0: one second of blocks
     cpu_wake_latency_us: -1     # >= 0: hold a PM QoS request (docs/nodes.md), -1: off

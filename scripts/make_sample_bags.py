@@ -45,8 +45,8 @@ SAMPLES: dict[str, dict] = {
 
 def make_sample(name: str, out_dir: pathlib.Path) -> pathlib.Path:
     """Write sample ``name`` to ``out_dir/name`` (replacing an older bag there)."""
-    from bearing_monitor.commands.import_ import IMPORT_EPOCH_NS, write_stream_bag
-    from bearing_monitor.core.simulator import Simulator, SimulatorConfig
+    from bearing_monitor.bag.stream import IMPORT_EPOCH_NS, write_stream_bag
+    from bearing_monitor.core.physics.simulator import Simulator, SimulatorConfig
 
     config = SimulatorConfig(**SAMPLES[name])
     sim = Simulator(config)

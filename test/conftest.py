@@ -1,4 +1,9 @@
-"""Shared test fixtures.
+"""Shared fixtures and the three tiers.
+
+``test/pure`` needs neither rclpy nor a child process; ``test/node`` runs nodes
+in this process; ``test/system`` starts processes (nodes, the CLI, colcon).
+The last two are marked ``ros`` (and ``system`` ``slow``) here, so
+``pytest -m "not ros"`` runs the pure tier alone.
 
 ROS hygiene: discovery stays on this host and every test that touches ROS
 gets its own ROS_DOMAIN_ID (``ros_domain`` fixture), so two tests never see
@@ -10,11 +15,11 @@ from __future__ import annotations
 import itertools
 import os
 import pathlib
+from collections.abc import Iterator
+from typing import Any
 
 import pytest
-
-REPO = pathlib.Path(__file__).resolve().parents[1]
-SHARED_DATA = (REPO / '..' / 'shared' / 'data').resolve()
+from support import SHARED_DATA
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
@@ -22,6 +27,17 @@ os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 # Domain IDs 1..100 are valid for Fast DDS on localhost; start from a value
 # derived from the pid so that two pytest runs on one machine rarely collide.
 _DOMAINS = itertools.count(1 + os.getpid() % 50)
+_HERE = pathlib.Path(__file__).resolve().parent
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark each test with its tier's markers, from the folder it lives in."""
+    for item in items:
+        tier = pathlib.Path(str(item.fspath)).resolve().relative_to(_HERE).parts[0]
+        if tier in ('node', 'system'):
+            item.add_marker(pytest.mark.ros)
+        if tier == 'system':
+            item.add_marker(pytest.mark.slow)
 
 
 @pytest.fixture
@@ -31,6 +47,19 @@ def ros_domain(monkeypatch: pytest.MonkeyPatch) -> int:
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return domain
+
+
+@pytest.fixture
+def ros(ros_domain: int) -> Iterator[Any]:
+    """An initialised rclpy context on a private domain, with an executor."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    rclpy.init()
+    executor = SingleThreadedExecutor()
+    yield executor
+    executor.shutdown()
+    rclpy.try_shutdown()
 
 
 @pytest.fixture(scope='session')

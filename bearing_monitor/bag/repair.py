@@ -7,6 +7,18 @@ What is rebuilt: every ``.mcap`` file is rewritten from its intact records
 times, topics, types, definitions, type hashes and QoS are kept as they were.
 The damaged originals are moved to ``<BAG>.orig/`` beside the bag unless
 ``backup=False``.
+
+One type per topic: messages that arrive on a topic under a second type (or
+type hash) are not relabelled under the first one; they are set aside,
+counted per topic and type in :attr:`RepairReport.set_aside`, named in the
+report and in the repaired bag's ``custom_data`` (``bag info`` prints it), and
+stay in ``<BAG>.orig/``. So are the messages of a topic that cannot be
+written again (no type survived, or a name rosbag2 does not allow).
+
+Failure leaves the bag as it was: the new bag is built in ``<BAG>.repair-tmp/``
+(and a copy with restored magic bytes in ``<BAG>.magic-tmp/``), read back,
+and only then swapped in by renames; on any error (a full disk included) both
+temporary folders are removed and the original folder is untouched.
 """
 
 from __future__ import annotations
@@ -14,19 +26,29 @@ from __future__ import annotations
 import os
 import pathlib
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from bearing_monitor.bag.reader import _MCAP_MAGIC, open_bag
-from bearing_monitor.bag.writer import BagWriter, type_definition
-from bearing_monitor.errors import InputError
+from bearing_monitor.bag.folder import open_regular
+from bearing_monitor.bag.mcap_scan import MCAP_MAGIC
+from bearing_monitor.bag.reader import Bag, TopicInfo, open_bag
+from bearing_monitor.bag.typestore import type_definition
+from bearing_monitor.bag.writer import BagWriteError, BagWriter
+from bearing_monitor.errors import ConfigError, InputError
 
+__all__ = ['NOTE_KEY', 'RepairReport', 'repair_bag']
 
 _HEADER_OPCODE = 0x01  # MCAP Header record
+#: ``custom_data`` key of the repaired bag's metadata saying what was set aside.
+NOTE_KEY = 'bearing_monitor.repair'
 
 
 @dataclass(frozen=True)
 class RepairReport:
-    """What :func:`repair_bag` found and did."""
+    """What :func:`repair_bag` found and did.
+
+    ``set_aside`` maps ``(topic, type)`` to the messages not written to the
+    repaired bag (a second type on a topic, or a topic that cannot be written).
+    """
 
     path: pathlib.Path
     problems: tuple[str, ...]
@@ -34,9 +56,10 @@ class RepairReport:
     counts: dict[str, int]
     backup: pathlib.Path | None
     repaired: bool
+    set_aside: dict[tuple[str, str], int] = field(default_factory=dict)
 
 
-def repair_bag(path: str | os.PathLike, *, backup: bool = True) -> RepairReport:
+def repair_bag(path: str | os.PathLike[str], *, backup: bool = True) -> RepairReport:
     """Rewrite the intact part of the bag at ``path`` as a complete bag, in place.
 
     Parameters
@@ -58,6 +81,9 @@ def repair_bag(path: str | os.PathLike, *, backup: bool = True) -> RepairReport:
         Not a bag folder, nothing recoverable (no intact message, or no topic
         definition; the files are then left as they are), or the backup folder
         exists already.
+    BagWriteError
+        Writing the new bag failed (e.g. the disk is full); the bag is left as
+        it was and no temporary folder remains.
     """
     folder = pathlib.Path(path)
     bag = open_bag(path)
@@ -65,14 +91,19 @@ def repair_bag(path: str | os.PathLike, *, backup: bool = True) -> RepairReport:
         msg = f'{folder}: bag repair works on a bag folder (got a file)'
         raise InputError(msg)
     scratch = folder.with_name(folder.name + '.magic-tmp')
+    tmp = folder.with_name(folder.name + '.repair-tmp')
+    for leftover in (scratch, tmp):  # of a repair that was killed
+        if leftover.is_dir() and not leftover.is_symlink():
+            shutil.rmtree(leftover)
     try:
-        return _repair(bag, folder, scratch, backup)
+        return _repair(bag, folder, scratch, tmp, backup)
     finally:
-        if scratch.exists():
-            shutil.rmtree(scratch)
+        for temporary in (scratch, tmp):
+            if temporary.is_dir() and not temporary.is_symlink():
+                shutil.rmtree(temporary, ignore_errors=True)
 
 
-def _restore_magic(bag, scratch: pathlib.Path) -> dict[pathlib.Path, pathlib.Path]:
+def _restore_magic(bag: Bag, scratch: pathlib.Path) -> dict[pathlib.Path, pathlib.Path]:
     """Point ``bag.files`` whose magic bytes are overwritten to copies with them restored.
 
     Only a file whose next byte is the Header record's opcode (0x01) is
@@ -82,24 +113,29 @@ def _restore_magic(bag, scratch: pathlib.Path) -> dict[pathlib.Path, pathlib.Pat
     patched = {}
     for i, f in enumerate(bag.files):
         try:
-            with open(f, 'rb') as fh:
-                head = fh.read(len(_MCAP_MAGIC) + 1)
+            src = open_regular(f)
         except OSError:
-            continue
-        if len(head) <= len(_MCAP_MAGIC) or head[:len(_MCAP_MAGIC)] == _MCAP_MAGIC or \
-                head[len(_MCAP_MAGIC)] != _HEADER_OPCODE:
-            continue
-        scratch.mkdir(exist_ok=True)
-        copy = scratch / f.name
-        shutil.copyfile(f, copy)
-        with open(copy, 'r+b') as fh:
-            fh.write(_MCAP_MAGIC)
+            continue  # the scan reports it
+        with src:
+            head = src.read(len(MCAP_MAGIC) + 1)
+            if len(head) <= len(MCAP_MAGIC) or head[:len(MCAP_MAGIC)] == MCAP_MAGIC or \
+                    head[len(MCAP_MAGIC)] != _HEADER_OPCODE:
+                continue
+            copy = scratch / f.name
+            try:
+                scratch.mkdir(exist_ok=True)
+                with open(copy, 'wb') as dst:
+                    dst.write(MCAP_MAGIC + head[len(MCAP_MAGIC):])
+                    shutil.copyfileobj(src, dst)
+            except OSError as exc:
+                raise BagWriteError(exc.errno, exc.strerror, str(copy)) from exc
         patched[copy] = f
         bag.files[i] = copy
     return patched
 
 
-def _repair(bag, folder: pathlib.Path, scratch: pathlib.Path, backup: bool) -> RepairReport:
+def _repair(bag: Bag, folder: pathlib.Path, scratch: pathlib.Path, tmp: pathlib.Path,
+            backup: bool) -> RepairReport:
     patched = _restore_magic(bag, scratch)
     bag.scan()
     for copy, f in patched.items():
@@ -121,47 +157,90 @@ def _repair(bag, folder: pathlib.Path, scratch: pathlib.Path, backup: bool) -> R
         msg = (f'{folder}: nothing recoverable, no intact message {where} '
                f'({"; ".join(bag.problems[:2])}); the bag was left untouched')
         raise InputError(msg)
-    problems = tuple(bag.problems)
-    tmp = folder.with_name(folder.name + '.repair-tmp')
     orig = folder.with_name(folder.name + '.orig')
-    if backup and orig.exists():
+    if backup and os.path.lexists(orig):
         msg = f'{orig}: backup folder exists already; move it away before repairing again'
         raise InputError(msg)
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    written = 0
     # The writer names files after its folder, so build under the final name
     # inside a temporary parent, then swap folders.
     tmp.mkdir()
     target = tmp / folder.name
+    kept_in = f'kept in {orig}' if backup else 'deleted with the originals (--no-backup)'
+    written, set_aside = _rewrite(bag, topics, target, kept_in)
+    check = open_bag(target)
+    check.scan()
+    if check.problems:
+        msg = (f'{folder}: the repaired bag does not read back intact ({check.problems[0]}); '
+               'the bag was left untouched')
+        raise InputError(msg)
+    new_counts = {n: t.message_count for n, t in check.topics.items()}
+    _swap(folder, target, orig if backup else tmp / f'{folder.name}.old')
+    return RepairReport(folder, tuple(bag.problems), written, new_counts,
+                        orig if backup else None, True, set_aside)
+
+
+def _rewrite(bag: Bag, topics: dict[str, TopicInfo], target: pathlib.Path,
+             kept_in: str) -> tuple[int, dict[tuple[str, str], int]]:
+    """Write the bag's intact messages to ``target``; (written, set aside by (topic, type))."""
     writer = BagWriter(target, compression='zstd')
     try:
         for t in topics.values():
             if not t.msgtype:
                 continue
-            writer.add_topic(t.name, t.msgtype, qos_profiles=t.qos_profiles,
-                             msgdef=t.msgdef or _known_definition(t.msgtype),
-                             type_hash=t.type_hash)
+            try:
+                writer.add_topic(t.name, t.msgtype, qos_profiles=t.qos_profiles,
+                                 msgdef=t.msgdef or _known_definition(t.msgtype),
+                                 type_hash=t.type_hash)
+            except ConfigError:
+                continue  # a name or type rosbag2 does not allow: its messages are set aside
+        unwritable: dict[tuple[str, str], int] = {}
+        written = 0
         current_file = None
         for source, msg in bag.file_messages():
+            if msg.topic not in writer.topics:
+                key = (msg.topic, msg.msgtype)
+                unwritable[key] = unwritable.get(key, 0) + 1
+                continue
             if current_file is not None and source != current_file:
                 writer.split()  # keep the original file boundaries
             current_file = source
             writer.write(msg.topic, msg.log_time_ns, msg.data)
             written += 1
-    finally:
+        if bag.set_aside or unwritable:
+            writer.custom_data[NOTE_KEY] = _note(bag.set_aside, unwritable, topics, kept_in)
         writer.close()
-    if backup:
-        folder.rename(orig)
-    else:
-        shutil.rmtree(folder)
-    target.rename(folder)
-    tmp.rmdir()
-    repaired = open_bag(folder)
-    repaired.scan()
-    return RepairReport(folder, problems, written,
-                        {n: t.message_count for n, t in repaired.topics.items()},
-                        orig if backup else None, True)
+    except BaseException:
+        writer.abort()
+        raise
+    set_aside = dict(bag.set_aside)
+    for key, n in unwritable.items():
+        set_aside[key] = set_aside.get(key, 0) + n
+    return written, set_aside
+
+
+def _note(second_types: dict[tuple[str, str], int], unwritable: dict[tuple[str, str], int],
+          topics: dict[str, TopicInfo], kept_in: str) -> str:
+    """The repaired bag's ``custom_data`` note: what was set aside, why, and where it is."""
+    parts = []
+    for (topic, msgtype), n in sorted(second_types.items()):
+        kept = topics[topic].msgtype if topic in topics else '?'
+        second = (f'a second schema of {msgtype} (another type hash)' if kept == msgtype
+                  else f'a second type {msgtype or "(none)"}')
+        parts.append(f'{n} message(s) on {topic} under {second} (the topic is {kept})')
+    for (topic, msgtype), n in sorted(unwritable.items()):
+        parts.append(f'{n} message(s) on {topic} of type {msgtype or "(none)"} (the topic '
+                     'cannot be written to a rosbag2 bag)')
+    return f'set aside {"; ".join(parts)}; {kept_in}'
+
+
+def _swap(folder: pathlib.Path, target: pathlib.Path, old: pathlib.Path) -> None:
+    """Replace ``folder`` by ``target`` with two renames; undo the first if the second fails."""
+    folder.rename(old)
+    try:
+        target.rename(folder)
+    except BaseException:
+        old.rename(folder)
+        raise
 
 
 def _known_definition(msgtype: str) -> str:

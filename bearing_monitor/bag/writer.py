@@ -16,6 +16,13 @@ open chunk; ``bearing-monitor bag repair`` rebuilds summary and metadata from
 the complete chunks. Flushing on bag time rather than wall time keeps the
 output byte-for-byte reproducible for generated bags.
 
+Write errors (a full disk, an I/O error on write, flush or close) raise
+:class:`BagWriteError`, an :class:`OSError` whose text names the file
+(``/data/run1/run1_0.mcap: No space left on device``). The writer then stops:
+it releases its files without writing anything more, so the bag is left as a
+killed recorder leaves it (complete chunks intact, the open one lost, no
+``metadata.yaml.tmp``) and ``bag repair`` recovers it once there is space.
+
 Rosbags' own MCAP writer is not used because it closes a chunk only past
 1 MiB (about 6.5 s of 4 x 10 kHz float32 data), writes CRC 0 and writes no
 ``metadata.yaml`` until ``close()``.
@@ -23,18 +30,26 @@ Rosbags' own MCAP writer is not used because it closes a chunk only past
 
 from __future__ import annotations
 
-import functools
+import contextlib
+import errno
 import math
 import os
 import pathlib
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from types import TracebackType
-from typing import Any, Sequence
+from typing import IO, Any
 
-from mcap.writer import CompressionType, Writer as McapWriter
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 
 from bearing_monitor import __version__
+from bearing_monitor.bag.typestore import type_definition
+from bearing_monitor.bag.yaml_style import dump_yaml
 from bearing_monitor.errors import ConfigError, InputError
+
+__all__ = ['COMPRESSIONS', 'INFINITE_DURATION', 'METADATA_VERSION', 'BagWriteError', 'BagWriter',
+           'dump_yaml', 'qos_profile']
 
 #: rosbag2 metadata version written by Jazzy (rosbag2_storage bag_metadata.hpp).
 METADATA_VERSION = 9
@@ -48,11 +63,24 @@ _LIVELINESS = ('system_default', 'automatic', 'manual_by_node', 'manual_by_topic
                'best_available')
 
 
+class BagWriteError(OSError):
+    """Writing a file of a bag failed (disk full, I/O error).
+
+    ``errno``, ``strerror`` and ``filename`` are those of the failed call;
+    ``str()`` is ``'FILE: reason'``, e.g. ``/data/run1/run1_0.mcap: No space
+    left on device``.
+    """
+
+    def __str__(self) -> str:
+        return f'{self.filename}: {self.strerror}'
+
+
 def qos_profile(*, reliability: str = 'reliable', durability: str = 'volatile',
                 history: str = 'unknown', depth: int = 0,
-                deadline: dict | None = None, lifespan: dict | None = None,
+                deadline: dict[str, int] | None = None,
+                lifespan: dict[str, int] | None = None,
                 liveliness: str = 'automatic',
-                liveliness_lease_duration: dict | None = None,
+                liveliness_lease_duration: dict[str, int] | None = None,
                 avoid_ros_namespace_conventions: bool = False) -> dict[str, Any]:
     """One offered QoS profile in the rosbag2 v9 form (policy names, not numbers).
 
@@ -88,110 +116,13 @@ def qos_profile(*, reliability: str = 'reliable', durability: str = 'volatile',
     }
 
 
-# --------------------------------------------------------------------------- YAML
-# rosbag2 writes metadata.yaml with yaml-cpp: block style, list items indented
-# two spaces under their key, empty strings as "", null as ~. Reproducing that
-# style (rather than PyYAML's) makes our files diff cleanly against rosbag2's.
-
-def _scalar(value: Any) -> str:
-    if value is None:
-        return '~'
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, int):
-        return str(value)
-    text = str(value)
-    plain_ok = (text and text.strip() == text and not text[0] in '!&*-?[]{}|>@`"\'%#,'
-                and ': ' not in text and ' #' not in text and '\n' not in text
-                and text.lower() not in ('true', 'false', 'null', '~', 'yes', 'no')
-                and not _looks_numeric(text))
-    if plain_ok:
-        return text
-    escaped = text.replace('\\', '\\\\').replace('"', '\\"').replace('\n', '\\n')
-    return f'"{escaped}"'
-
-
-def _looks_numeric(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def _emit(value: Any, indent: int, lines: list[str]) -> None:
-    pad = ' ' * indent
-    if isinstance(value, dict):
-        for key, item in value.items():
-            if isinstance(item, dict) and item:
-                lines.append(f'{pad}{key}:')
-                _emit(item, indent + 2, lines)
-            elif isinstance(item, list) and item:
-                lines.append(f'{pad}{key}:')
-                _emit(item, indent + 2, lines)
-            elif isinstance(item, (dict, list)):
-                lines.append(f'{pad}{key}: {"{}" if isinstance(item, dict) else "[]"}')
-            else:
-                lines.append(f'{pad}{key}: {_scalar(item)}')
-    elif isinstance(value, list):
-        for item in value:
-            if isinstance(item, (dict, list)) and item:
-                sub: list[str] = []
-                _emit(item, indent + 2, sub)
-                first = sub[0][indent + 2:]
-                lines.append(f'{pad}- {first}')
-                lines.extend(sub[1:])
-            else:
-                lines.append(f'{pad}- {_scalar(item)}')
-    else:
-        lines.append(f'{pad}{_scalar(value)}')
-
-
-def dump_yaml(value: dict | list) -> str:
-    """Serialize nested dicts/lists/scalars in the yaml-cpp style of rosbag2."""
-    lines: list[str] = []
-    _emit(value, 0, lines)
-    return '\n'.join(lines) + '\n'
-
-
-# --------------------------------------------------------------------------- types
-
-@functools.lru_cache(maxsize=1)
-def jazzy_typestore() -> Any:
-    """rosbags' ROS 2 Jazzy type store (built once; no rclpy needed)."""
-    from rosbags.typesys import Stores, get_typestore
-
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
-def type_definition(msgtype: str) -> tuple[str, str]:
-    """Full ``ros2msg`` definition text and RIHS01 hash of a ROS 2 Jazzy message type.
-
-    Uses rosbags' Jazzy type store, whose RIHS01 hashes equal the ones rclpy
-    reports and rosbag2 stores (e.g. ``std_msgs/msg/String`` is
-    ``RIHS01_df668c74...``).
-
-    Raises
-    ------
-    InputError
-        The type is not in the Jazzy type store.
-    """
-    store = jazzy_typestore()
-    if msgtype not in store.fielddefs:
-        msg = (f'message type {msgtype!r} is unknown to the ROS 2 Jazzy type store; '
-               'give its definition and type hash explicitly')
-        raise InputError(msg)
-    text, _ = store.generate_msgdef(msgtype, ros_version=2)
-    return text, store.hash_rihs01(msgtype)
-
-
 @dataclass
 class _Topic:
     name: str
     msgtype: str
     msgdef: str
     type_hash: str
-    qos_profiles: list[dict]
+    qos_profiles: list[dict[str, Any]]
     serialization_format: str = 'cdr'
     count: int = 0
 
@@ -224,6 +155,18 @@ class BagWriter:
         Close the chunk and flush the file once the bag time advanced this much
         since the last flush; bounds what a SIGKILL loses.
 
+    Attributes
+    ----------
+    custom_data : dict of str to str
+        Written as ``custom_data`` of ``metadata.yaml`` (``~`` while empty).
+
+    Raises
+    ------
+    BagWriteError
+        From the constructor and every method that writes: a file of the bag
+        could not be written (disk full, I/O error). The writer has then
+        released its files; :meth:`close` writes nothing more.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -236,7 +179,7 @@ class BagWriter:
     ['demo_0.mcap', 'metadata.yaml']
     """
 
-    def __init__(self, path: str | os.PathLike, *, compression: str = 'zstd',
+    def __init__(self, path: str | os.PathLike[str], *, compression: str = 'zstd',
                  split_duration_s: float | None = None, chunk_size_bytes: int = 256 * 1024,
                  flush_interval_s: float = 0.5) -> None:
         if compression not in COMPRESSIONS:
@@ -256,18 +199,22 @@ class BagWriter:
         if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
             msg = f'{self.path} exists already and is not an empty folder; not overwriting'
             raise InputError(msg)
-        self.path.mkdir(parents=True, exist_ok=True)
         self.compression = compression
-        self.split_ns = None if split_duration_s is None else int(round(split_duration_s * 1e9))
+        self.split_ns = None if split_duration_s is None else round(split_duration_s * 1e9)
         self.chunk_size_bytes = int(chunk_size_bytes)
-        self.flush_ns = int(round(flush_interval_s * 1e9))
+        self.flush_ns = round(flush_interval_s * 1e9)
+        self.custom_data: dict[str, str] = {}
         self._topics: dict[str, _Topic] = {}
         self._files: list[_File] = []
         self._writer: McapWriter | None = None
-        self._stream = None
+        self._stream: IO[bytes] | None = None
         self._channel_ids: dict[str, int] = {}
+        self._schema_ids: dict[str, int] = {}
         self._last_flush_ns: int | None = None
         self._closed = False
+        self._failure: BagWriteError | None = None
+        with self._io(self.path):
+            self.path.mkdir(parents=True, exist_ok=True)
         self._open_file()
 
     # ----------------------------------------------------------------- public API
@@ -276,7 +223,12 @@ class BagWriter:
         """Topic name -> message type of every topic added so far."""
         return {name: t.msgtype for name, t in self._topics.items()}
 
-    def add_topic(self, name: str, msgtype: str, *, qos_profiles: Sequence[dict] = (),
+    @property
+    def failure(self) -> BagWriteError | None:
+        """The write error that stopped the writer, None while none happened."""
+        return self._failure
+
+    def add_topic(self, name: str, msgtype: str, *, qos_profiles: Sequence[dict[str, Any]] = (),
                   msgdef: str | None = None, type_hash: str | None = None) -> None:
         """Declare a topic before writing to it.
 
@@ -312,7 +264,8 @@ class BagWriter:
             type_hash = found_hash if type_hash is None else type_hash
         topic = _Topic(name, msgtype, msgdef, type_hash, [dict(q) for q in qos_profiles])
         self._topics[name] = topic
-        self._register(topic)
+        with self._io(self._files[-1].path):
+            self._register(topic)
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         """Append one serialized (CDR) message received at ``timestamp_ns`` (ns since epoch)."""
@@ -334,9 +287,10 @@ class BagWriter:
         elif timestamp_ns - self._last_flush_ns >= self.flush_ns:
             self.flush()
             self._last_flush_ns = timestamp_ns
-        assert self._writer is not None
-        self._writer.add_message(self._channel_ids[topic], log_time=timestamp_ns,
-                                 data=bytes(data), publish_time=timestamp_ns)
+        with self._io(current.path):
+            assert self._writer is not None
+            self._writer.add_message(self._channel_ids[topic], log_time=timestamp_ns,
+                                     data=bytes(data), publish_time=timestamp_ns)
         entry.count += 1
         current.count += 1
         current.counts[topic] = current.counts.get(topic, 0) + 1
@@ -348,15 +302,37 @@ class BagWriter:
     def flush(self) -> None:
         """Close the open chunk and hand everything written so far to the OS."""
         if self._writer is not None and not self._closed:
-            self._writer.flush()
+            with self._io(self._files[-1].path):
+                self._writer.flush()  # type: ignore[no-untyped-call]
 
     def close(self) -> None:
-        """Finish the current file (summary, ``rosbag2`` record) and write ``metadata.yaml``."""
+        """Finish the current file (summary, ``rosbag2`` record) and write ``metadata.yaml``.
+
+        After a write error it only releases the files (the error was raised
+        already): the bag stays as a killed recorder leaves it.
+        """
         if self._closed:
             return
-        self._finish_file()
+        if self._failure is not None:
+            self._closed = True
+            return
+        try:
+            self._finish_file()
+            self._write_metadata()
+        finally:
+            self._closed = True
+
+    def abort(self) -> None:
+        """Release the files without finishing them (no summary, metadata left as it is)."""
+        self._release()
         self._closed = True
+
+    def split(self) -> None:
+        """Finish the current ``.mcap`` file and continue in the next one."""
+        self._check_open()
+        self._finish_file()
         self._write_metadata()
+        self._open_file()
 
     def __enter__(self) -> BagWriter:
         return self
@@ -367,24 +343,53 @@ class BagWriter:
 
     # ----------------------------------------------------------------- internals
     def _check_open(self) -> None:
+        if self._failure is not None:
+            f = self._failure
+            raise BagWriteError(f.errno, f.strerror, f.filename)
         if self._closed:
             msg = f'bag {self.path} is closed'
             raise InputError(msg)
 
+    @contextlib.contextmanager
+    def _io(self, path: pathlib.Path) -> Iterator[None]:
+        """Turn an OSError of the block into a :class:`BagWriteError` naming ``path``.
+
+        The first error stops the writer: its files are released at once
+        (nothing more is written), every later call raises the same error.
+        """
+        try:
+            yield
+        except BagWriteError:
+            raise
+        except OSError as exc:
+            self._failure = BagWriteError(exc.errno or errno.EIO,
+                                          exc.strerror or str(exc), str(path))
+            self._release()
+            raise self._failure from exc
+
+    def _release(self) -> None:
+        stream, self._stream, self._writer = self._stream, None, None
+        if stream is not None:
+            with contextlib.suppress(OSError):
+                stream.close()
+        with contextlib.suppress(OSError):
+            (self.path / 'metadata.yaml.tmp').unlink(missing_ok=True)
+
     def _open_file(self) -> None:
         index = len(self._files)
         path = self.path / f'{self.path.name}_{index}.mcap'
-        self._stream = open(path, 'wb')  # noqa: SIM115 (closed in _finish_file)
-        compression = CompressionType.ZSTD if self.compression == 'zstd' else CompressionType.NONE
-        self._writer = McapWriter(self._stream, chunk_size=self.chunk_size_bytes,
-                                  compression=compression, enable_crcs=True,
-                                  enable_data_crcs=True)
-        self._writer.start(profile='ros2', library=f'bearing_monitor {__version__}')
         self._files.append(_File(path))
-        self._channel_ids = {}
-        self._schema_ids: dict[str, int] = {}
-        for topic in self._topics.values():
-            self._register(topic)
+        compression = CompressionType.ZSTD if self.compression == 'zstd' else CompressionType.NONE
+        with self._io(path):
+            self._stream = open(path, 'wb')  # noqa: SIM115 (closed in _finish_file)
+            self._writer = McapWriter(self._stream, chunk_size=self.chunk_size_bytes,
+                                      compression=compression, enable_crcs=True,
+                                      enable_data_crcs=True)
+            self._writer.start(profile='ros2', library=f'bearing_monitor {__version__}')
+            self._channel_ids = {}
+            self._schema_ids = {}
+            for topic in self._topics.values():
+                self._register(topic)
 
     def _register(self, topic: _Topic) -> None:
         assert self._writer is not None
@@ -402,22 +407,16 @@ class BagWriter:
             schema_id=schema_id, metadata=metadata)
 
     def _finish_file(self) -> None:
-        assert self._writer is not None and self._stream is not None
         info = self._metadata_dict()['rosbag2_bagfile_information']
-        self._writer.add_metadata('rosbag2', {'serialized_metadata': dump_yaml(info).rstrip()})
-        self._writer.finish()
-        self._stream.close()
-        self._writer = None
-        self._stream = None
+        with self._io(self._files[-1].path):
+            assert self._writer is not None and self._stream is not None
+            self._writer.add_metadata('rosbag2',
+                                      {'serialized_metadata': dump_yaml(info).rstrip()})
+            self._writer.finish()  # type: ignore[no-untyped-call]
+            stream, self._stream, self._writer = self._stream, None, None
+            stream.close()
 
-    def split(self) -> None:
-        """Finish the current ``.mcap`` file and continue in the next one."""
-        self._check_open()
-        self._finish_file()
-        self._write_metadata()
-        self._open_file()
-
-    def _metadata_dict(self) -> dict:
+    def _metadata_dict(self) -> dict[str, Any]:
         starts = [f.start_ns for f in self._files if f.start_ns is not None]
         ends = [f.end_ns for f in self._files if f.end_ns is not None]
         start = min(starts) if starts else 0
@@ -451,19 +450,23 @@ class BagWriter:
             'compression_mode': '',
             'relative_file_paths': [f.path.name for f in self._files],
             'files': files,
-            'custom_data': None,
+            'custom_data': dict(self.custom_data) or None,
             'ros_distro': 'jazzy',
         }}
 
     def _write_metadata(self) -> None:
+        """``metadata.yaml``, replaced atomically (a failed write leaves the previous one)."""
         tmp = self.path / 'metadata.yaml.tmp'
-        tmp.write_text(dump_yaml(self._metadata_dict()), encoding='utf-8')
-        tmp.replace(self.path / 'metadata.yaml')
+        with self._io(self.path / 'metadata.yaml'):
+            try:
+                tmp.write_text(dump_yaml(self._metadata_dict()), encoding='utf-8')
+                tmp.replace(self.path / 'metadata.yaml')
+            finally:
+                tmp.unlink(missing_ok=True)
 
 
-def _qos_string(profiles: list[dict]) -> str:
+def _qos_string(profiles: list[dict[str, Any]]) -> str:
     """The channel-metadata form of offered QoS: the v9 YAML list as one string."""
     if not profiles:
         return ''
     return dump_yaml(profiles).rstrip('\n')
-

@@ -1,9 +1,11 @@
 """``bearing-monitor bag info BAG`` and ``bearing-monitor bag repair BAG``.
 
 ``info`` reads the whole bag (tolerantly) and prints files, topics with types
-and readable message counts, duration, the recorded rig metadata, and every
-problem found (exit status 1 when there is one). ``repair`` rewrites the
-intact part as a complete bag (see :mod:`bearing_monitor.bag.repair`).
+and readable message counts, duration, the recorded rig metadata, the notes of
+``custom_data`` (what a repair set aside) and every problem found (exit status
+1 when there is one; a refused file entry, a second type on a topic and a
+limit reached are problems). ``repair`` rewrites the intact part as a
+complete bag and names what it set aside (see :mod:`bearing_monitor.bag.repair`).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+from typing import Any
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,16 +29,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help='delete the damaged originals instead of moving them to BAG.orig/')
 
 
-def bag_summary(path: str) -> dict:
+def bag_summary(path: str) -> dict[str, Any]:
     """Everything ``bag info`` prints, as a JSON-ready dict."""
     from bearing_monitor.bag.reader import deserialize, open_bag
     from bearing_monitor.errors import InputError
+    from bearing_monitor.wire.topics import RIG, in_namespace, split_namespace
 
     bag = open_bag(path)
     bag.scan()
     rig = None
     rig_error = None
-    for m in bag.messages(['/bearing/rig']):
+    # the rig of the root namespace, else of the first namespace that has one
+    rig_topics = sorted(t for t in bag.topics if (split_namespace(t) or ('', ''))[1] == RIG)
+    rig_topic = in_namespace(RIG) if in_namespace(RIG) in rig_topics or not rig_topics \
+        else rig_topics[0]
+    for m in bag.messages([rig_topic]):
         try:
             rig = json.loads(deserialize(m).data)
         except (InputError, ValueError, AttributeError) as exc:
@@ -60,12 +68,15 @@ def bag_summary(path: str) -> dict:
                     'known_type': t.known_type}
                    for t in bag.topics.values()],
         'rig': rig,
+        'rig_topic': rig_topic,
         'rig_error': rig_error,
+        'notes': bag.notes,
         'problems': list(bag.problems),
     }
 
 
-def _print_info(s: dict) -> None:
+def _print_info(s: dict[str, Any]) -> None:
+    rig_name = s['rig_topic']
     print(f'Bag:           {s["path"]}')
     print(f'Files:         {", ".join(s["files"]) or "(none)"}')
     version = f'v{s["version"]}' if s['version'] is not None else '(no metadata version)'
@@ -83,13 +94,17 @@ def _print_info(s: dict) -> None:
         flag = '' if t['known_type'] else '  [unknown type: no definition]'
         print(f'  {t["name"]:<{width}}  {t["type"]:<34} {t["count"]:>7} msgs  qos {qos}{flag}')
     if s['rig'] is not None:
-        print('Rig metadata (/bearing/rig):')
+        print(f'Rig metadata ({rig_name}):')
         for key, value in s['rig'].items():
             print(f'  {key}: {json.dumps(value)}')
     elif s['rig_error']:
         print(f'Rig metadata:  unreadable ({s["rig_error"]})')
     else:
-        print('Rig metadata:  none (no /bearing/rig message)')
+        print(f'Rig metadata:  none (no {rig_name} message)')
+    if s['notes']:
+        print('Notes (custom_data):')
+        for note in s['notes']:
+            print(f'  - {note}')
     if s['problems']:
         print('Problems:')
         for p in s['problems']:
@@ -116,6 +131,10 @@ def run(args: argparse.Namespace) -> int:
         print(f'  found: {p}')
     print(f'  recovered {report.recovered_messages} messages: '
           + ', '.join(f'{t} {n}' for t, n in report.counts.items()))
+    for (topic, msgtype), n in sorted(report.set_aside.items()):
+        where = f'kept in {report.backup}' if report.backup is not None else 'deleted'
+        print(f'  set aside {n} message(s) on {topic} under type {msgtype or "(none)"}, '
+              f'not in the repaired bag ({where})')
     if report.backup is not None:
         print(f'  damaged originals kept in {report.backup}')
     return 0

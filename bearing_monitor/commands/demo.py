@@ -21,11 +21,13 @@ import sys
 import time
 from typing import Any
 
-FAULTS = ('outer_race', 'inner_race', 'ball', 'none')
+from bearing_monitor.core.vocabulary import DEFECT_KINDS, Level
+
+#: Defects the demo can seed in the front bearing ('none' last: the default is a fault).
+FAULTS = (*DEFECT_KINDS[1:], DEFECT_KINDS[0])
 MODELS = ('contact', 'paper')
 #: Largest simulator seed (the simulator node's ``seed`` parameter range).
 SEED_MAX = 2**31 - 1
-_LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,38 +47,102 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _level(status: Any) -> str:
-    return _LEVEL_NAMES.get(int.from_bytes(bytes(status.level), 'little'), 'ERROR')
+    try:
+        return Level(int.from_bytes(bytes(status.level), 'little')).name
+    except ValueError:
+        return Level.ERROR.name
+
+
+def _check(args: argparse.Namespace) -> None:
+    from bearing_monitor.errors import InputError
+
+    if not (math.isfinite(args.duration) and 0.5 <= args.duration <= 3600.0):
+        msg = f'--duration must be in [0.5, 3600] s (got {args.duration!r})'
+        raise InputError(msg)
+    if not (math.isfinite(args.speedup) and 0.1 <= args.speedup <= 100.0):
+        msg = f'--speedup must be in [0.1, 100] (got {args.speedup!r})'
+        raise InputError(msg)
+    if not 0 <= args.seed <= SEED_MAX:
+        msg = f'--seed must be in [0, {SEED_MAX}] (got {args.seed})'
+        raise InputError(msg)
+
+
+class _Probe:
+    """What the demo listens to: the truth, the fault rows, the bearings' statuses."""
+
+    def __init__(self, node: Any) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from std_msgs.msg import Float32MultiArray, String
+
+        from bearing_monitor import msgs
+        from bearing_monitor.wire import topics
+
+        self.state: dict[str, Any] = {'truth': None, 'faults': None, 'diag': {}}
+        node.create_subscription(String, topics.TRUTH, self._on_truth, 10)
+        node.create_subscription(Float32MultiArray, topics.FAULT_FREQUENCY,
+                                 self._on_fault, msgs.accel_qos(100))
+        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 10)
+
+    def _on_truth(self, m: Any) -> None:
+        from bearing_monitor.wire.payloads import decode_truth
+
+        self.state['truth'] = decode_truth(m)
+
+    def _on_fault(self, m: Any) -> None:
+        from bearing_monitor.wire.arrays import decode_fault_frequency
+
+        self.state['faults'] = decode_fault_frequency(m).as_dict()
+
+    def _on_diag(self, m: Any) -> None:
+        for s in m.status:
+            if s.name.endswith(' bearing'):
+                self.state['diag'][s.name.split(': ', 1)[-1]] = (
+                    _level(s), s.message, {kv.key: kv.value for kv in s.values})
+
+    def progress(self) -> str:
+        parts = [f'{b}: {v[0]} {v[1]}' for b, v in sorted(self.state['diag'].items())]
+        return '  |  '.join(parts) or 'waiting for diagnosis'
+
+
+def _spin_for(executor: Any, seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _stream(args: argparse.Namespace, executor: Any, sim: Any, probe: _Probe,
+            out: Any) -> None:
+    """Spin until ``args.duration`` s are simulated, a progress line a second."""
+    print(f'demo: {args.model} model, front bearing {args.fault}, {args.duration:g} s '
+          f'simulated at {args.speedup:g}x real time', file=out, flush=True)
+    next_line = time.monotonic() + 1.0
+    fs = sim.rig().sample_rate_hz or 1.0
+    block = sim.get_parameter('block_samples').value
+    while sim.blocks_published * block / fs < args.duration:
+        executor.spin_once(timeout_sec=0.05)
+        if time.monotonic() >= next_line:
+            next_line += 1.0
+            print(f'  t={sim.blocks_published * block / fs:5.1f} s  {probe.progress()}',
+                  file=out, flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
-    from bearing_monitor.errors import InputError
-
-    if not (math.isfinite(args.duration) and 0.5 <= args.duration <= 3600.0):
-        raise InputError(f'--duration must be in [0.5, 3600] s (got {args.duration!r})')
-    if not (math.isfinite(args.speedup) and 0.1 <= args.speedup <= 100.0):
-        raise InputError(f'--speedup must be in [0.1, 100] (got {args.speedup!r})')
-    if not 0 <= args.seed <= SEED_MAX:
-        raise InputError(f'--seed must be in [0, {SEED_MAX}] (got {args.seed})')
-
+    _check(args)
     import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.parameter import Parameter
-    from std_msgs.msg import Float32MultiArray, String
 
-    from bearing_monitor import msgs
-    from bearing_monitor.nodes.common import freeze_startup_objects, keep_heap
     from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
     from bearing_monitor.nodes.envelope_node import EnvelopeNode
     from bearing_monitor.nodes.simulator_node import SimulatorNode
+    from bearing_monitor.nodes.tuning import freeze_startup_objects, keep_heap
 
     out = sys.stderr if args.json else sys.stdout
     keep_heap()
     rclpy.init(args=[])
     executor = SingleThreadedExecutor()
-    nodes: list = []
-    state: dict[str, Any] = {'truth': None, 'faults': None, 'diag': {}}
+    nodes: list[Any] = []
     try:
         sim = SimulatorNode(parameter_overrides=[
             Parameter('model', value=args.model), Parameter('front_defect', value=args.fault),
@@ -85,51 +151,17 @@ def run(args: argparse.Namespace) -> int:
             Parameter('wait_for_subscribers', value=1)])  # the envelope node
         # In paper mode the rig says signature 'spectrum' (BPFO lines in the raw
         # spectrum, paper Fig. 9) and the diagnosis scores the raw spectrum itself.
-        nodes += [sim, EnvelopeNode(), DiagnosisNode()]
-        probe = rclpy.create_node('bearing_monitor_demo')
-        nodes.append(probe)
+        diagnosis = DiagnosisNode()
+        nodes += [sim, EnvelopeNode(), diagnosis, rclpy.create_node('bearing_monitor_demo')]
+        probe = _Probe(nodes[-1])
         for node in nodes:
             executor.add_node(node)
-
-        def on_truth(m: String) -> None:
-            state['truth'] = msgs.msg_to_truth(m)
-
-        def on_fault(m: Float32MultiArray) -> None:
-            state['faults'] = msgs.msg_to_fault_frequency(m).as_dict()
-
-        def on_diag(m: DiagnosticArray) -> None:
-            for s in m.status:
-                if s.name.endswith(' bearing'):
-                    state['diag'][s.name.split(': ', 1)[-1]] = (
-                        _level(s), s.message, {kv.key: kv.value for kv in s.values})
-
-        probe.create_subscription(String, msgs.TRUTH_TOPIC, on_truth, 10)
-        probe.create_subscription(Float32MultiArray, msgs.FAULT_FREQUENCY_TOPIC, on_fault,
-                                  msgs.accel_qos(100))
-        probe.create_subscription(DiagnosticArray, msgs.DIAGNOSTICS_TOPIC, on_diag, 10)
         freeze_startup_objects()
-        print(f'demo: {args.model} model, front bearing {args.fault}, {args.duration:g} s '
-              f'simulated at {args.speedup:g}x real time', file=out, flush=True)
-        start = time.monotonic()
-        next_line = start + 1.0
-        fs = sim.rig().sample_rate_hz or 1.0
-        block = sim.get_parameter('block_samples').value
-        while sim.blocks_published * block / fs < args.duration:
-            executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() >= next_line:
-                next_line += 1.0
-                t_sim = sim.blocks_published * block / fs
-                parts = [f'{b}: {v[0]} {v[1]}' for b, v in sorted(state['diag'].items())]
-                print(f'  t={t_sim:5.1f} s  ' + ('  |  '.join(parts) or 'waiting for diagnosis'),
-                      file=out, flush=True)
+        _stream(args, executor, sim, probe, out)
         # let the last window through the chain and one more /diagnostics go out
-        end = time.monotonic() + 1.5
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-        nodes[2].publish_diagnostics()
-        end = time.monotonic() + 0.3
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        _spin_for(executor, 1.5)
+        diagnosis.publish_diagnostics()
+        _spin_for(executor, 0.3)
     except (KeyboardInterrupt, ExternalShutdownException):
         print('demo: interrupted', file=sys.stderr)
         return 130
@@ -138,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
-    return _report(args, state, out)
+    return _report(args, probe.state, out)
 
 
 def _report(args: argparse.Namespace, state: dict[str, Any], out: Any) -> int:
@@ -150,8 +182,7 @@ def _report(args: argparse.Namespace, state: dict[str, Any], out: Any) -> int:
     detected_hz = None if detected is None or math.isnan(detected) else float(detected)
     diag = state['diag']
     levels = [v[0] for v in diag.values()]
-    rank = ['OK', 'WARN', 'ERROR', 'STALE']
-    status = max(levels, key=rank.index) if levels else 'STALE'
+    status = max(levels, key=lambda name: Level[name]) if levels else Level.STALE.name
     front_diag = diag.get('front bearing', ('STALE', 'no diagnosis received', {}))
     fault = front_diag[2].get('fault', 'none')
     ok = fault == args.fault

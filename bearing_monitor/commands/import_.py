@@ -1,7 +1,7 @@
 """``bearing-monitor import PATH OUT``: turn a real recording into a bag.
 
 The recording (CWRU ``.mat``, ``.csv``/``.txt``, ``.wav``, ``.npy``/``.npz``) is
-read with :func:`bearing_monitor.recording.load_recording` and written on the
+read with :func:`bearing_monitor.io.recording.load_recording` and written on the
 node set's topics: ``/bearing/accel`` blocks in m/s^2 (recordings in g are
 converted with g = 9.80665 m/s^2), ``/bearing/rig`` (sample rate, shaft speed,
 bearings and channels of the recording) at 1 Hz. Stamps are deterministic,
@@ -16,18 +16,22 @@ import argparse
 import math
 import os
 import pathlib
-import shutil
-from typing import Any, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
+from bearing_monitor.bag.stream import write_stream_bag
+from bearing_monitor.commands.options import (
+    add_bearing_options,
+    add_namespace_option,
+    bearing_geometry,
+    namespace_of,
+)
+from bearing_monitor.core.diagnosis.recording import Recording
+from bearing_monitor.core.dsp.severity import G as STANDARD_GRAVITY
 from bearing_monitor.errors import ConfigError, InputError
-
-#: Bag time of the first sample of an imported or generated recording
-#: (2023-11-14T22:13:20Z): fixed, so that bags regenerate identically.
-IMPORT_EPOCH_NS = 1_700_000_000_000_000_000
-STANDARD_GRAVITY = 9.80665
+from bearing_monitor.io.recording import load_recording
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='sample rate, when the file lacks it')
     parser.add_argument('--rpm', type=float, metavar='RPM',
                         help='shaft speed, when the file lacks it')
-    parser.add_argument('--bearing', metavar='PRESET', help='bearing preset (6205, 6206 ...)')
+    add_bearing_options(parser)
     parser.add_argument('--units', choices=('m/s^2', 'g'), default=None,
                         help="units of the samples, replacing the file's (needed for a .wav "
                              'or a bare .npy/.npz array)')
@@ -48,6 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--block-samples', type=int, metavar='N',
                         help='samples per /bearing/accel block (default: 0.1 s worth)')
     parser.add_argument('--compression', choices=('zstd', 'none'), default='zstd')
+    add_namespace_option(parser, 'rig namespace of the written topics (/rig1: '
+                                 '/rig1/bearing/accel ...; default: the root)')
 
 
 def _mat_channels(args: argparse.Namespace) -> str | None:
@@ -55,7 +61,8 @@ def _mat_channels(args: argparse.Namespace) -> str | None:
     return '*' if args.channels and pathlib.Path(args.path).suffix.lower() == '.mat' else None
 
 
-def _select(rec, channels: Sequence[str] | None):
+def _select(rec: Recording, channels: Sequence[str] | None
+            ) -> tuple[npt.NDArray[np.float64], tuple[str, ...]]:
     if not channels:
         return rec.data, tuple(rec.channel_names)
     missing = [c for c in channels if c not in rec.channel_names]
@@ -67,133 +74,15 @@ def _select(rec, channels: Sequence[str] | None):
     return rec.data[index], tuple(channels)
 
 
-def write_stream_bag(out: str | os.PathLike, data: np.ndarray, *, fs_hz: float,
-                     channel_names: Sequence[str], rig: dict, truth: dict | None = None,
-                     block_samples: int | None = None, compression: str = 'zstd',
-                     start_ns: int = IMPORT_EPOCH_NS) -> pathlib.Path:
-    """Write (C, N) m/s^2 samples as a bag on the node set's topics.
-
-    Parameters
-    ----------
-    out
-        Bag folder to create.
-    data
-        Samples, m/s^2, shape (C, N).
-    fs_hz
-        Sample rate, Hz.
-    channel_names
-        C channel names.
-    rig
-        ``/bearing/rig`` payload (validated by ``RigInfo``).
-    truth
-        ``/bearing/truth`` payload (simulator ground truth) or None.
-    block_samples
-        Samples per block (default ``round(fs_hz / 10)``: 0.1 s); the last
-        block holds the remainder.
-    compression
-        ``'zstd'`` or ``'none'``.
-    start_ns
-        Bag time of sample 0, ns. Block k (samples ``kB..(k+1)B-1``) is stamped
-        and logged at the time of its last sample, ``start_ns + ((k+1)B - 1)/fs``;
-        rig (and truth) are written at ``start_ns`` and every second after.
-
-    Returns
-    -------
-    pathlib.Path
-        The bag folder.
-    """
-    from bearing_monitor import msgs
-    from bearing_monitor.bag.writer import BagWriter
-
-    data = np.asarray(data, dtype=np.float64)
-    n_total = data.shape[1]
-    block = int(block_samples or max(1, round(fs_hz / 10.0)))
-    if block < 1:
-        msg = f'block_samples must be >= 1 (got {block})'
-        raise ConfigError(msg)
-    if n_total < 1:
-        msg = 'recording has no samples'
-        raise InputError(msg)
-    bad = ~np.isfinite(data)
-    if bad.any():
-        ch, i = np.argwhere(bad)[0]
-        msg = (f'{int(bad.sum())} non-finite sample(s), the first in channel '
-               f'{channel_names[ch]!r} at sample {i} ({data[ch, i]}): a bag block may not '
-               'carry NaN or Inf')
-        raise InputError(msg)
-    rig_msg = msgs.rig_to_msg(rig)
-    truth_msg = msgs.truth_to_msg(truth) if truth is not None else None
-    writer = BagWriter(out, compression=compression)
-    try:
-        _write_blocks(writer, data, fs_hz=fs_hz, channel_names=channel_names, rig_msg=rig_msg,
-                      truth_msg=truth_msg, block=block, start_ns=start_ns)
-    except BaseException:
-        # nothing half-written may look like a bag: the folder is new (BagWriter
-        # refuses an existing one), so it goes
-        writer.close()
-        shutil.rmtree(out, ignore_errors=True)
-        raise
-    writer.close()
-    return pathlib.Path(out)
-
-
-def _write_blocks(bag: Any, data: npt.NDArray[np.float64], *, fs_hz: float,
-                  channel_names: Sequence[str], rig_msg: Any, truth_msg: Any, block: int,
-                  start_ns: int) -> None:
-    """The topics and messages of :func:`write_stream_bag` into an open BagWriter."""
-    from bearing_monitor import msgs
-    from bearing_monitor.bag.writer import qos_profile
-
-    n_total = data.shape[1]
-    stream_qos = [qos_profile()]
-    latched = [qos_profile(durability='transient_local')]
-    bag.add_topic(msgs.RIG_TOPIC, msgs.TOPIC_TYPES[msgs.RIG_TOPIC], qos_profiles=latched)
-    if truth_msg is not None:
-        bag.add_topic(msgs.TRUTH_TOPIC, msgs.TOPIC_TYPES[msgs.TRUTH_TOPIC],
-                      qos_profiles=stream_qos)
-    bag.add_topic(msgs.ACCEL_TOPIC, msgs.TOPIC_TYPES[msgs.ACCEL_TOPIC], qos_profiles=stream_qos)
-    next_meta_ns = start_ns
-    # The last block may be shorter: every sample of the recording is kept.
-    for k in range(-(-n_total // block)):
-        end = min((k + 1) * block, n_total)
-        stamp = start_ns + int(round((end - 1) / fs_hz * 1e9))
-        while next_meta_ns <= stamp:
-            bag.write(msgs.RIG_TOPIC, next_meta_ns, canonical_cdr(rig_msg))
-            if truth_msg is not None:
-                bag.write(msgs.TRUTH_TOPIC, next_meta_ns, canonical_cdr(truth_msg))
-            next_meta_ns += 1_000_000_000
-        chunk = data[:, k * block:end]
-        accel = msgs.accel_to_msg(chunk, fs_hz=fs_hz, channel_names=channel_names, seq=k,
-                                  stamp_ns=stamp)
-        bag.write(msgs.ACCEL_TOPIC, stamp, canonical_cdr(accel))
-
-
-def canonical_cdr(msg) -> bytes:
-    """CDR bytes of an rclpy message with zeroed alignment padding.
-
-    Fast CDR leaves padding bytes uninitialised, so the same message could
-    serialize to different bytes; re-encoding through rosbags gives
-    reproducible bags.
-    """
-    from rclpy.serialization import serialize_message
-
-    from bearing_monitor.bag.reader import _typestore
-
-    msgtype = type(msg).__module__.split('.')[0] + '/msg/' + type(msg).__name__
-    store = _typestore()
-    return bytes(store.serialize_cdr(store.deserialize_cdr(serialize_message(msg), msgtype),
-                                     msgtype))
-
-
 def run(args: argparse.Namespace) -> int:
     """Import the recording; prints what was written; returns 0."""
-    from bearing_monitor.recording import load_recording
-
     if args.block_samples is not None and args.block_samples < 1:
         msg = f'--block-samples must be >= 1 (got {args.block_samples})'
         raise ConfigError(msg)
+    namespace = namespace_of(args) or '/'
     rec = load_recording(args.path, fs_hz=args.fs, rpm=args.rpm, bearing=args.bearing,
-                         units=args.units, channel=_mat_channels(args))
+                         geometry=bearing_geometry(args), units=args.units,
+                         channel=_mat_channels(args))
     if rec.shaft_hz is None or not math.isfinite(rec.shaft_hz):
         msg = f'{args.path}: no shaft speed in the file; give it with --rpm'
         raise InputError(msg)
@@ -204,11 +93,13 @@ def run(args: argparse.Namespace) -> int:
         msg = (f'{args.path}: units {rec.units!r} cannot be converted to m/s^2: pass '
                '--units m/s^2 or --units g')
         raise InputError(msg)
-    bearings = {}
+    bearings: dict[str, dict[str, object]] = {}
     for name, spec in rec.bearings.items():
         chans = [c for c in spec.get('channels', ()) if c in names]
         if chans:
             bearings[name] = {'preset': spec['preset'], 'channels': chans}
+            if 'geometry' in spec:
+                bearings[name]['geometry'] = dict(spec['geometry'])
     if not bearings:
         msg = (f'{args.path}: none of the kept channels {list(names)} belongs to a bearing '
                f'of the recording ({rec.bearings}); give --bearing or other --channels')
@@ -217,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
            'units': 'm/s^2', 'bearings': bearings, 'source': os.path.basename(str(rec.source))}
     try:
         out = write_stream_bag(args.out, data, fs_hz=rec.fs_hz, channel_names=names, rig=rig,
-                               block_samples=args.block_samples, compression=args.compression)
+                               block_samples=args.block_samples, compression=args.compression,
+                               namespace=namespace)
     except InputError as exc:
         raise InputError(f'{args.path}: {exc}') from None
     seconds = data.shape[1] / rec.fs_hz

@@ -12,17 +12,18 @@ import argparse
 import json
 import math
 import pathlib
+from typing import Any
 
 import numpy as np
 from scipy import signal
 
-from bearing_monitor.core.bearing import bearing_preset
-from bearing_monitor.core.defects import defect_profile
-from bearing_monitor.core.fourier import fit_fourier, r2_by_order
-from bearing_monitor.core.hertz import ball_stiffness
-from bearing_monitor.core.loads import time_varying_stiffness
-from bearing_monitor.core.rotor import GRAVITY, RotorParameters
-from bearing_monitor.core.simulator import Simulator, SimulatorConfig
+from bearing_monitor.core.physics.bearing import bearing_preset
+from bearing_monitor.core.physics.defects import defect_profile
+from bearing_monitor.core.physics.fourier import fit_fourier, r2_by_order
+from bearing_monitor.core.physics.hertz import ball_stiffness
+from bearing_monitor.core.physics.loads import time_varying_stiffness
+from bearing_monitor.core.physics.rotor import GRAVITY, RotorParameters
+from bearing_monitor.core.physics.simulator import Simulator, SimulatorConfig
 from bearing_monitor.errors import InputError
 
 #: The paper's Table 3 (R^2 of the 1st..8th order fits).
@@ -65,41 +66,22 @@ def envelope_spectrum(x: np.ndarray, *, fs_hz: float,
     return np.fft.rfftfreq(env.size, 1.0 / fs_hz), spec
 
 
-def run(args: argparse.Namespace) -> int:
-    """Compute everything, write the figures and summary.json; returns 0."""
-    out: pathlib.Path = args.out
-    if out.exists() and not out.is_dir():
-        msg = f'--out {str(out)!r} exists and is not a directory'
-        raise InputError(msg)
-    if not math.isfinite(args.duration_s) or not 0.5 <= args.duration_s <= MAX_DURATION_S:
-        msg = (f'--duration-s must be in [0.5, {MAX_DURATION_S:g}] s '
-               f'(got {args.duration_s!r})')
-        raise InputError(msg)
-    out.mkdir(parents=True, exist_ok=True)
-
-    import matplotlib
-    matplotlib.use('Agg')
+def _save(fig: Any, path: pathlib.Path) -> None:
     import matplotlib.pyplot as plt
 
-    shaft_hz = 25.0
-    cfg = SimulatorConfig(model='paper', slip_percent=0.0, slip_fluctuation_percent=0.0,
-                          noise_std_m_s2=0.0)
-    geom = bearing_preset(cfg.bearing)
-    freqs = geom.frequencies(shaft_hz)
-    rotor = RotorParameters()
-    load = 0.5 * (cfg.radial_load_n + rotor.mass_kg * GRAVITY)
-    defect = cfg.defect('front')
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
-    # ---- stiffness over one ball passage and its Fourier fits (Fig. 6-7, Table 3)
-    tv = time_varying_stiffness(geom, shaft_hz=shaft_hz, radial_load_n=load,
-                                clearance_m=cfg.radial_clearance_m, defect=defect)
-    r2 = {'horizontal': r2_by_order(tv.time_s, tv.stiffness_x_n_m,
-                                    fundamental_hz=tv.fundamental_hz),
-          'vertical': r2_by_order(tv.time_s, tv.stiffness_y_n_m,
-                                  fundamental_hz=tv.fundamental_hz)}
+
+def _stiffness_figures(out: pathlib.Path, tv: Any, cfg: SimulatorConfig, load: float,
+                       r2: dict[str, list[float]]) -> None:
+    """Fig. 6-7 and Table 3: stiffness over one ball passage, its fits, R^2 by order."""
+    import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for ax, key, k in zip(axes, ('horizontal', 'vertical'),
-                          (tv.stiffness_x_n_m, tv.stiffness_y_n_m)):
+                          (tv.stiffness_x_n_m, tv.stiffness_y_n_m), strict=True):
         ax.plot(tv.time_s * 1e3, k, 'k.', ms=2, label='quasi-static (Eq. 14)')
         for order in (1, 4, 8):
             fit = fit_fourier(tv.time_s, k, fundamental_hz=tv.fundamental_hz, order=order)
@@ -109,10 +91,7 @@ def run(args: argparse.Namespace) -> int:
                      f'{cfg.radial_clearance_m * 1e6:.0f} µm, 2 x 1.5 mm outer defect')
         ax.legend(fontsize=7)
     axes[-1].set_xlabel('time [ms] (one ball passage = 1/BPFO)')
-    fig.tight_layout()
-    fig.savefig(out / 'stiffness_fourier.png', dpi=120)
-    plt.close(fig)
-
+    _save(fig, out / 'stiffness_fourier.png')
     fig, ax = plt.subplots(figsize=(6, 4))
     orders = np.arange(1, 9)
     for key, style in (('horizontal', 'o-'), ('vertical', 's-')):
@@ -122,14 +101,19 @@ def run(args: argparse.Namespace) -> int:
     ax.set_ylabel('R²')
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / 'r2_by_order.png', dpi=120)
-    plt.close(fig)
+    _save(fig, out / 'r2_by_order.png')
 
-    # ---- paper-mode vertical response and spectrum (Fig. 8-9)
+
+def _response_figures(out: pathlib.Path, cfg: SimulatorConfig, n: int, shaft_hz: float,
+                      bpfo_hz: float) -> list[float]:
+    """Fig. 8-9: the paper-mode vertical response and its spectrum; the spectrum's peaks, Hz."""
+    import matplotlib.pyplot as plt
+
     sim = Simulator(cfg)
-    n = int(round(args.duration_s * cfg.sample_rate_hz))
     sim.generate(n)
+    if sim.last_displacement_m is None:
+        msg = 'paper mode gave no journal displacement'
+        raise InputError(msg)
     y = sim.last_displacement_m[1]
     t = np.arange(n) / cfg.sample_rate_hz
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5))
@@ -137,77 +121,104 @@ def run(args: argparse.Namespace) -> int:
     axes[0].plot(t, y * 1e6, lw=0.4)
     axes[0].set_title('paper mode (Eq. 17): front journal, vertical')
     axes[1].plot(t[zoom] * 1e3, y[zoom] * 1e6, lw=0.8)
-    for k in range(int(0.05 * freqs.bpfo_hz) + 1):
-        axes[1].axvline(1e3 * k / freqs.bpfo_hz, color='r', ls=':', lw=0.5)
+    for i in range(int(0.05 * bpfo_hz) + 1):
+        axes[1].axvline(1e3 * i / bpfo_hz, color='r', ls=':', lw=0.5)
     axes[0].set_xlabel('time [s]')
     axes[1].set_xlabel('time [ms] (dotted: one ball passage, Eq. 18)')
     for ax in axes:
         ax.set_ylabel('displacement [µm]')
-    fig.tight_layout()
-    fig.savefig(out / 'vertical_response.png', dpi=120)
-    plt.close(fig)
-
+    _save(fig, out / 'vertical_response.png')
     yd = y - y.mean()
     spec = 2.0 * np.abs(np.fft.rfft(yd * np.hanning(n))) / (0.5 * n)
     f = np.fft.rfftfreq(n, 1.0 / cfg.sample_rate_hz)
-    peaks = _peaks(f, spec, 5.0, 300.0, 6)
     fig, ax = plt.subplots(figsize=(8, 3.5))
     sel = f <= 400
     ax.semilogy(f[sel], spec[sel] * 1e6, lw=0.7)
-    for hz in (shaft_hz, freqs.bpfo_hz, 2 * freqs.bpfo_hz, 3 * freqs.bpfo_hz):
+    for hz in (shaft_hz, bpfo_hz, 2 * bpfo_hz, 3 * bpfo_hz):
         ax.axvline(hz, color='r', ls='--', lw=0.6)
         ax.text(hz, ax.get_ylim()[1], f'{hz:.1f}', color='r', fontsize=7, ha='center',
                 va='top')
     ax.set_xlabel('frequency [Hz]')
     ax.set_ylabel('amplitude [µm]')
     ax.set_title('vertical spectrum, paper mode (25 Hz, BPFO and harmonics marked)')
-    fig.tight_layout()
-    fig.savefig(out / 'vertical_spectrum.png', dpi=120)
-    plt.close(fig)
+    _save(fig, out / 'vertical_spectrum.png')
+    return _peaks(f, spec, 5.0, 300.0, 6)
 
-    # ---- contact-mode envelope spectrum (Fig. 13, sensor 1)
-    csim = Simulator(SimulatorConfig(seed=args.seed))
+
+def _envelope_figure(out: pathlib.Path, n: int, seed: int) -> tuple[float, dict[str, Any]]:
+    """Fig. 13: the contact-mode envelope spectrum of sensor 1; its peak (Hz) and the truth."""
+    import matplotlib.pyplot as plt
+
+    csim = Simulator(SimulatorConfig(seed=seed))
     x = csim.generate(n)
     fe, env = envelope_spectrum(x[0], fs_hz=csim.sample_rate_hz)
     selp = (fe >= 5.0) & (fe <= 500.0)
     env_peak = float(fe[selp][np.argmax(env[selp])])
-    truth = csim.ground_truth()['bearings']['front']
+    truth: dict[str, Any] = csim.ground_truth()['bearings']['front']
     fig, ax = plt.subplots(figsize=(8, 3.5))
     sel = fe <= 500
     ax.plot(fe[sel], env[sel], lw=0.7)
-    for k in (1, 2, 3, 4):
-        ax.axvline(k * truth['bpfo_hz'], color='r', ls='--', lw=0.6)
+    for h in (1, 2, 3, 4):
+        ax.axvline(h * truth['bpfo_hz'], color='r', ls='--', lw=0.6)
     ax.set_xlabel('frequency [Hz]')
     ax.set_ylabel('squared envelope [(m/s²)²]')
     ax.set_title(f'contact mode, sensor 1, band {ENVELOPE_BAND_HZ[0]:.0f}-'
                  f'{ENVELOPE_BAND_HZ[1]:.0f} Hz: peak {env_peak:.1f} Hz '
                  f'(slipped BPFO {truth["bpfo_hz"]:.2f} Hz)')
-    fig.tight_layout()
-    fig.savefig(out / 'envelope_spectrum.png', dpi=120)
-    plt.close(fig)
+    _save(fig, out / 'envelope_spectrum.png')
+    return env_peak, truth
 
+
+def _check(args: argparse.Namespace) -> pathlib.Path:
+    out: pathlib.Path = args.out
+    if out.exists() and not out.is_dir():
+        msg = f'--out {str(out)!r} exists and is not a directory'
+        raise InputError(msg)
+    if not math.isfinite(args.duration_s) or not 0.5 <= args.duration_s <= MAX_DURATION_S:
+        msg = (f'--duration-s must be in [0.5, {MAX_DURATION_S:g}] s '
+               f'(got {args.duration_s!r})')
+        raise InputError(msg)
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute everything, write the figures and summary.json; returns 0."""
+    out = _check(args)
+    out.mkdir(parents=True, exist_ok=True)
+    import matplotlib
+    matplotlib.use('Agg')
+
+    shaft_hz = 25.0
+    cfg = SimulatorConfig(model='paper', slip_percent=0.0, slip_fluctuation_percent=0.0,
+                          noise_std_m_s2=0.0)
+    geom = bearing_preset(cfg.bearing)
+    freqs = geom.frequencies(shaft_hz)
+    rotor = RotorParameters()
+    load = 0.5 * (cfg.radial_load_n + rotor.mass_kg * GRAVITY)
+    defect = cfg.defect('front')
+    tv = time_varying_stiffness(geom, shaft_hz=shaft_hz, radial_load_n=load,
+                                clearance_m=cfg.radial_clearance_m, defect=defect)
+    r2 = {'horizontal': r2_by_order(tv.time_s, tv.stiffness_x_n_m,
+                                    fundamental_hz=tv.fundamental_hz),
+          'vertical': r2_by_order(tv.time_s, tv.stiffness_y_n_m,
+                                  fundamental_hz=tv.fundamental_hz)}
+    _stiffness_figures(out, tv, cfg, load, r2)
+    n = round(args.duration_s * cfg.sample_rate_hz)
+    peaks = _response_figures(out, cfg, n, shaft_hz, freqs.bpfo_hz)
+    env_peak, truth = _envelope_figure(out, n, args.seed)
     summary = {
-        'bearing': geom.name,
-        'shaft_hz': shaft_hz,
-        'bpfo_hz': freqs.bpfo_hz,
-        'bpfi_hz': freqs.bpfi_hz,
-        'bsf_hz': freqs.bsf_hz,
-        'ftf_hz': freqs.ftf_hz,
+        'bearing': geom.name, 'shaft_hz': shaft_hz, 'bpfo_hz': freqs.bpfo_hz,
+        'bpfi_hz': freqs.bpfi_hz, 'bsf_hz': freqs.bsf_hz, 'ftf_hz': freqs.ftf_hz,
         'stiffness_period_s': geom.stiffness_period_s(shaft_hz),
-        'r2_by_order': r2,
-        'r2_by_order_paper_table3': PAPER_R2,
-        'spectrum_peaks_hz': peaks,
-        'spectrum_range_hz': [5.0, 300.0],
-        'envelope_peak_hz': env_peak,
-        'envelope_band_hz': list(ENVELOPE_BAND_HZ),
-        'slipped_bpfo_hz': truth['bpfo_hz'],
-        'slip': truth['slip'],
+        'r2_by_order': r2, 'r2_by_order_paper_table3': PAPER_R2,
+        'spectrum_peaks_hz': peaks, 'spectrum_range_hz': [5.0, 300.0],
+        'envelope_peak_hz': env_peak, 'envelope_band_hz': list(ENVELOPE_BAND_HZ),
+        'slipped_bpfo_hz': truth['bpfo_hz'], 'slip': truth['slip'],
         'ball_stiffness_n_m15': ball_stiffness(geom).combined_n_m15,
         'effective_defect_depth_m': defect_profile(geom, defect).effective_depth_m,
         'rotor_bending_stiffness_n_m': rotor.bending_stiffness_n_m,
         'unbalance_force_n': rotor.unbalance_force_n(shaft_hz),
-        'bearing_load_n': load,
-        'radial_clearance_m': cfg.radial_clearance_m,
+        'bearing_load_n': load, 'radial_clearance_m': cfg.radial_clearance_m,
         'mean_stiffness_n_m': {'horizontal': float(tv.stiffness_x_n_m.mean()),
                                'vertical': float(tv.stiffness_y_n_m.mean())},
         'figures': sorted(p.name for p in out.glob('*.png')),

@@ -15,9 +15,11 @@ import argparse
 import math
 import sys
 import time
+from typing import Any
 
-from bearing_monitor.commands._signals import stop_on_signals
+from bearing_monitor.bag.reader import Bag, TopicInfo, open_bag, repair_hint
 from bearing_monitor.errors import ConfigError, InputError
+from bearing_monitor.wire.topics import CLOCK
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,31 +43,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'node (accel, rig) and the diagnosis node (rig)')
 
 
-def _qos(profile: dict | None):
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    profile = profile or {}
-    durability = (DurabilityPolicy.TRANSIENT_LOCAL
-                  if profile.get('durability') in ('transient_local', 1)
-                  else DurabilityPolicy.VOLATILE)
-    reliability = (ReliabilityPolicy.BEST_EFFORT
-                   if profile.get('reliability') in ('best_effort', 2)
-                   else ReliabilityPolicy.RELIABLE)
-    # A latched topic keeps only its latest value for late joiners; streams
-    # keep a deep history so a slow subscriber is not starved.
-    depth = 1 if durability == DurabilityPolicy.TRANSIENT_LOCAL else 1000
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
-                      durability=durability)
-
-
 #: Accepted --rate: a 4 s bag at the lowest rate still plays in about an hour.
 RATE_RANGE = (0.001, 1000.0)
 #: Longest --delay, s.
 MAX_DELAY_S = 3600.0
 
 
-def run(args: argparse.Namespace) -> int:
-    """Play the bag (once, or until SIGINT with --loop); returns 0."""
+def _check(args: argparse.Namespace) -> None:
     if not (math.isfinite(args.rate) and RATE_RANGE[0] <= args.rate <= RATE_RANGE[1]):
         msg = f'--rate must be in [{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}] (got {args.rate})'
         raise ConfigError(msg)
@@ -79,9 +63,9 @@ def run(args: argparse.Namespace) -> int:
         msg = f'--wait-for-subscribers must be >= 0 (got {args.wait_for_subscribers})'
         raise ConfigError(msg)
 
-    from bearing_monitor.bag.reader import open_bag, repair_hint
-    from bearing_monitor.commands.record import _msg_class
 
+def _open(args: argparse.Namespace) -> tuple[Bag, dict[str, TopicInfo]]:
+    """The scanned bag and the topics to play; InputError on damage or nothing to play."""
     bag = open_bag(args.bag)
     # A first pass finds damage and the time origin without holding the bag in
     # memory; playback then streams it (an hour at 4 x 10 kHz is 0.6 GB).
@@ -101,90 +85,125 @@ def run(args: argparse.Namespace) -> int:
         what = f' on {" ".join(args.topics)}' if args.topics else ''
         msg = f'{bag.path}: empty bag, no messages{what} to play'
         raise InputError(msg)
+    return bag, topics
+
+
+class _Player:
+    """A node with one publisher per played topic (and /clock), publishing on schedule."""
+
+    def __init__(self, node: Any, topics: dict[str, TopicInfo], args: argparse.Namespace,
+                 stop: dict[str, bool]) -> None:
+        from bearing_monitor import msgs
+
+        self.args, self.stop, self.sent = args, stop, 0
+        self.publishers: dict[str, Any] = {}
+        for name in sorted(topics):
+            info = topics[name]
+            try:
+                cls = msgs.message_class(info.msgtype)
+            except InputError as exc:
+                print(f'play: {name}: {exc}; skipped', file=sys.stderr)
+                continue
+            self.publishers[name] = node.create_publisher(
+                cls, name, msgs.qos_from_profile(info.qos_profiles[0] if info.qos_profiles
+                                                 else None))
+        self.clock_pub = None
+        if args.clock:
+            from rosgraph_msgs.msg import Clock
+
+            self.clock_pub = node.create_publisher(Clock, CLOCK, 10)
+
+    def publish_clock(self, bag_ns: int) -> None:
+        if self.clock_pub is None:
+            return
+        from rosgraph_msgs.msg import Clock
+
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(int(bag_ns), 1_000_000_000)
+        self.clock_pub.publish(msg)
+
+    def wait(self) -> None:
+        """Wait for the subscriptions asked for (up to 60 s), then ``--delay`` s."""
+        want = self.args.wait_for_subscribers
+
+        def matched() -> int:
+            return sum(p.get_subscription_count() for p in self.publishers.values())
+
+        deadline = time.monotonic() + 60.0
+        while not self.stop['flag'] and time.monotonic() < deadline and matched() < want:
+            time.sleep(0.02)
+        if matched() < want:
+            msg = f'only {matched()} of {want} subscriptions matched within 60 s'
+            raise InputError(msg)
+        deadline = time.monotonic() + self.args.delay
+        while not self.stop['flag'] and time.monotonic() < deadline:
+            time.sleep(0.02)
+
+    def _sleep_until(self, due: float, start: float, first: int, next_ns: int,
+                     next_clock: float) -> float:
+        """Sleep until ``due`` (monotonic s), /clock at --clock-hz meanwhile; next clock time."""
+        rate = self.args.rate
+        while not self.stop['flag']:
+            now = time.monotonic()
+            if self.clock_pub is not None and now >= next_clock:
+                # Bag time runs with the wall clock but never past the next
+                # message, so /clock stays monotonic and inside the bag even
+                # when a wake-up comes late.
+                self.publish_clock(min(first + int((now - start) * rate * 1e9), next_ns))
+                next_clock = now + 1.0 / self.args.clock_hz
+            if now >= due:
+                break
+            wake = min(due, next_clock) if self.clock_pub is not None else due
+            time.sleep(max(0.0, min(wake - now, 0.05)))
+        return next_clock
+
+    def play_once(self, bag: Bag, topics: dict[str, TopicInfo], first: int) -> None:
+        """Publish every message once, each at its recorded time after ``first`` (ns)."""
+        start = time.monotonic()
+        next_clock = start
+        for m in bag.messages(topics):
+            due = start + (m.log_time_ns - first) / 1e9 / self.args.rate
+            next_clock = self._sleep_until(due, start, first, m.log_time_ns, next_clock)
+            if self.stop['flag']:
+                return
+            self.publish_clock(m.log_time_ns)
+            pub = self.publishers.get(m.topic)
+            if pub is not None:
+                pub.publish(m.data)
+                self.sent += 1
+
+
+def run(args: argparse.Namespace) -> int:
+    """Play the bag (once, or until SIGINT with --loop); returns 0."""
+    _check(args)
+    bag, topics = _open(args)
     # Times are relative to the bag's start (as ros2 bag play does), also when
     # only some topics are played.
-    first = bag.time_range_ns[0]
+    first = bag.time_range_ns[0] if bag.time_range_ns is not None else 0
 
     import rclpy
     from rclpy.duration import Duration
     from rclpy.signals import SignalHandlerOptions
 
+    from bearing_monitor.nodes.process import stop_on_signals
+
     stop = stop_on_signals()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('bearing_monitor_player')
-    publishers = {}
-    for name in sorted(topics):
-        info = topics[name]
-        try:
-            cls = _msg_class(info.msgtype)
-        except (ImportError, AttributeError, ValueError):
-            print(f'play: {name} has type {info.msgtype!r}, which is not installed here; '
-                  'skipped', file=sys.stderr)
-            continue
-        publishers[name] = node.create_publisher(
-            cls, name, _qos(info.qos_profiles[0] if info.qos_profiles else None))
-    clock_pub = None
-    if args.clock:
-        from rosgraph_msgs.msg import Clock
-
-        clock_pub = node.create_publisher(Clock, '/clock', 10)
-
-    def publish_clock(bag_ns: int) -> None:
-        if clock_pub is None:
-            return
-        msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(int(bag_ns), 1_000_000_000)
-        clock_pub.publish(msg)
-
-    sent = 0
+    player = _Player(node, topics, args, stop)
     try:
-        deadline = time.monotonic() + 60.0
-        while (not stop['flag'] and time.monotonic() < deadline
-               and sum(p.get_subscription_count() for p in publishers.values())
-               < args.wait_for_subscribers):
-            time.sleep(0.02)
-        matched = sum(p.get_subscription_count() for p in publishers.values())
-        if matched < args.wait_for_subscribers:
-            msg = (f'only {matched} of {args.wait_for_subscribers} subscriptions matched '
-                   'within 60 s')
-            raise InputError(msg)
-        deadline = time.monotonic() + args.delay
-        while not stop['flag'] and time.monotonic() < deadline:
-            time.sleep(0.02)
+        player.wait()
         while not stop['flag']:
-            start = time.monotonic()
-            next_clock = start
-            for m in bag.messages(topics):
-                due = start + (m.log_time_ns - first) / 1e9 / args.rate
-                while not stop['flag']:
-                    now = time.monotonic()
-                    if clock_pub is not None and now >= next_clock:
-                        # Bag time runs with the wall clock but never past the
-                        # next message, so /clock stays monotonic and inside
-                        # the bag even when a wake-up comes late.
-                        publish_clock(min(first + int((now - start) * args.rate * 1e9),
-                                          m.log_time_ns))
-                        next_clock = now + 1.0 / args.clock_hz
-                    if now >= due:
-                        break
-                    wake = min(due, next_clock) if clock_pub is not None else due
-                    time.sleep(max(0.0, min(wake - now, 0.05)))
-                if stop['flag']:
-                    break
-                publish_clock(m.log_time_ns)
-                pub = publishers.get(m.topic)
-                if pub is not None:
-                    pub.publish(m.data)
-                    sent += 1
+            player.play_once(bag, topics, first)
             if not args.loop:
                 break
         # Reliable writers hand the last samples over before the node goes away.
-        for pub in publishers.values():
+        for pub in player.publishers.values():
             if stop['flag']:
                 break
             pub.wait_for_all_acked(Duration(seconds=5))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-    print(f'play: published {sent} messages from {bag.path}', file=sys.stderr)
+    print(f'play: published {player.sent} messages from {bag.path}', file=sys.stderr)
     return 0

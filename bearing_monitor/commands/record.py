@@ -12,17 +12,22 @@ The bag is flushed every ``--flush-interval`` seconds (closed chunk, written
 to the OS), so after SIGKILL ``bearing-monitor bag repair OUT`` recovers all
 but at most that much. SIGINT and SIGTERM stop recording and close the bag
 properly (summary, ``metadata.yaml``).
+
+A write error (a full disk, an I/O error) stops recording at once: the
+writer writes nothing more, the command exits with status 2 and one line
+naming the file (``bearing-monitor record: /data/run1/run1_0.mcap: No space
+left on device; ...``), and the bag is left as a killed recorder leaves it,
+so that ``bag repair`` recovers every chunk flushed before, once there is space.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import math
 import sys
 import time
+from typing import Any
 
-from bearing_monitor.commands._signals import stop_on_signals
 from bearing_monitor.errors import ConfigError, InputError
 
 #: Topics recorded when --topics is not given: the node set's topic contract.
@@ -48,23 +53,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='close a chunk and flush to disk every S seconds (default 0.5)')
 
 
-def _msg_class(msgtype: str):
-    pkg, kind, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
-
-
-def qos_to_dict(profile) -> dict:
+def qos_to_dict(profile: Any) -> dict[str, Any]:
     """rclpy ``QoSProfile`` of a discovered publisher -> rosbag2 v9 offered-QoS dict."""
     from bearing_monitor.bag.writer import INFINITE_DURATION, qos_profile
 
-    def dur(d) -> dict:
+    def dur(d: Any) -> dict[str, int]:
         ns = int(d.nanoseconds)
         if ns >= 2**63 - 1 or ns < 0:  # RMW_DURATION_INFINITE / unspecified
             return dict(INFINITE_DURATION)
         return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
 
-    def name(policy) -> str:
-        return policy.name.lower()
+    def name(policy: Any) -> str:
+        return str(policy.name).lower()
 
     # As rosbag2 does: a publisher's history and depth are not discoverable.
     return qos_profile(reliability=name(profile.reliability), durability=name(profile.durability),
@@ -75,7 +75,7 @@ def qos_to_dict(profile) -> dict:
                            profile.avoid_ros_namespace_conventions))
 
 
-def _subscription_qos(offered: list):
+def _subscription_qos(offered: list[Any]) -> Any:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
@@ -87,8 +87,103 @@ def _subscription_qos(offered: list):
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
+class _Recorder:
+    """Subscriptions of the recorded topics feeding one :class:`BagWriter`.
+
+    The first write error is kept in :attr:`failure` (and stops the loop);
+    nothing is written after it.
+    """
+
+    def __init__(self, node: Any, writer: Any, topics: tuple[str, ...]) -> None:
+        self.node = node
+        self.writer = writer
+        self.topics = topics
+        self.subscriptions: dict[str, object] = {}
+        self.counts: dict[str, int] = {}
+        self.warned: set[str] = set()
+        self.failure: OSError | None = None
+
+    def callback(self, topic: str) -> Any:
+        def _cb(data: bytes) -> None:
+            if self.failure is not None:
+                return
+            try:
+                self.writer.write(topic, time.time_ns(), data)
+            except OSError as exc:
+                self.failure = exc
+                return
+            self.counts[topic] = self.counts.get(topic, 0) + 1
+        return _cb
+
+    def discover(self) -> None:
+        from bearing_monitor import msgs
+        from bearing_monitor.bag.typestore import type_definition
+
+        for topic in self.topics:
+            if topic in self.subscriptions:
+                continue
+            infos = self.node.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            msgtype = infos[0].topic_type
+            try:
+                cls = msgs.message_class(msgtype)
+            except InputError as exc:
+                if topic not in self.warned:
+                    self.warned.add(topic)
+                    print(f'record: {topic}: {exc}; not recorded', file=sys.stderr)
+                continue
+            offered = [i.qos_profile for i in infos]
+            try:
+                msgdef, type_hash = type_definition(msgtype)
+            except InputError:
+                msgdef, type_hash = '', str(infos[0].topic_type_hash)
+            self.writer.add_topic(topic, msgtype,
+                                  qos_profiles=[qos_to_dict(p) for p in offered],
+                                  msgdef=msgdef, type_hash=type_hash)
+            self.subscriptions[topic] = self.node.create_subscription(
+                cls, topic, self.callback(topic), _subscription_qos(offered), raw=True)
+            print(f'record: subscribed to {topic} [{msgtype}]', file=sys.stderr)
+
+    def loop(self, stop: dict[str, bool], *, duration: float | None,
+             flush_interval: float) -> None:
+        """Spin until ``stop['flag']``, ``duration`` elapsed or a write error."""
+        import rclpy
+
+        started = time.monotonic()
+        last_discovery = last_flush = 0.0
+        try:
+            while not stop['flag'] and self.failure is None:
+                now = time.monotonic()
+                if duration is not None and now - started >= duration:
+                    break
+                if now - last_discovery >= 0.1:
+                    self.discover()
+                    last_discovery = now
+                rclpy.spin_once(self.node, timeout_sec=0.05)
+                if now - last_flush >= flush_interval:
+                    self.writer.flush()
+                    last_flush = now
+        except OSError as exc:  # add_topic or flush
+            self.failure = exc
+
+    def close(self) -> None:
+        """Close the bag (after a write error: only release its files)."""
+        try:
+            self.writer.close()
+        except OSError as exc:
+            self.failure = self.failure or exc
+
+
 def run(args: argparse.Namespace) -> int:
-    """Record until --duration elapsed or SIGINT/SIGTERM; returns 0."""
+    """Record until --duration elapsed or SIGINT/SIGTERM; returns 0.
+
+    Raises
+    ------
+    BagWriteError
+        A file of the bag could not be written (disk full, I/O error); the
+        message names it and says how to recover what was written.
+    """
     for name in ('duration', 'split_duration', 'flush_interval'):
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value > 0):
@@ -115,7 +210,8 @@ def run(args: argparse.Namespace) -> int:
             msg = f'--topics: {topic!r} is not a valid topic name ({why})'
             raise ConfigError(msg) from None
 
-    from bearing_monitor.bag.writer import BagWriter, type_definition
+    from bearing_monitor.bag.writer import BagWriteError, BagWriter
+    from bearing_monitor.nodes.process import stop_on_signals
 
     writer = BagWriter(args.out, compression=args.compression,
                        split_duration_s=args.split_duration,
@@ -123,66 +219,24 @@ def run(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('bearing_monitor_recorder')
-    subscriptions: dict[str, object] = {}
-    counts: dict[str, int] = {}
-    warned: set[str] = set()
-
-    def make_callback(topic: str):
-        def _cb(data: bytes) -> None:
-            writer.write(topic, time.time_ns(), data)
-            counts[topic] = counts.get(topic, 0) + 1
-        return _cb
-
-    def discover() -> None:
-        for topic in topics:
-            if topic in subscriptions:
-                continue
-            infos = node.get_publishers_info_by_topic(topic)
-            if not infos:
-                continue
-            msgtype = infos[0].topic_type
-            try:
-                cls = _msg_class(msgtype)
-            except (ImportError, AttributeError, ValueError):
-                if topic not in warned:
-                    warned.add(topic)
-                    print(f'record: {topic} has type {msgtype}, which is not installed here; '
-                          'not recorded', file=sys.stderr)
-                continue
-            offered = [i.qos_profile for i in infos]
-            try:
-                msgdef, type_hash = type_definition(msgtype)
-            except InputError:
-                msgdef, type_hash = '', str(infos[0].topic_type_hash)
-            writer.add_topic(topic, msgtype, qos_profiles=[qos_to_dict(p) for p in offered],
-                             msgdef=msgdef, type_hash=type_hash)
-            subscriptions[topic] = node.create_subscription(
-                cls, topic, make_callback(topic), _subscription_qos(offered), raw=True)
-            print(f'record: subscribed to {topic} [{msgtype}]', file=sys.stderr)
-
-    started = time.monotonic()
-    last_discovery = last_flush = 0.0
+    recorder = _Recorder(node, writer, topics)
     print(f'record: recording to {args.out}', file=sys.stderr, flush=True)
     try:
-        while not stop['flag']:
-            now = time.monotonic()
-            if args.duration is not None and now - started >= args.duration:
-                break
-            if now - last_discovery >= 0.1:
-                discover()
-                last_discovery = now
-            rclpy.spin_once(node, timeout_sec=0.05)
-            if now - last_flush >= args.flush_interval:
-                writer.flush()
-                last_flush = now
+        recorder.loop(stop, duration=args.duration, flush_interval=args.flush_interval)
     finally:
-        writer.close()
+        recorder.close()
         node.destroy_node()
         rclpy.try_shutdown()
-    total = sum(counts.values())
-    print(f'record: wrote {total} messages on {len(counts)} topic(s) to {args.out}',
+    total = sum(recorder.counts.values())
+    failure = recorder.failure
+    if failure is not None:
+        why = (f'{failure.strerror}; recording stopped after {total} message(s): '
+               f'`bearing-monitor bag repair {args.out}` recovers the chunks flushed before, '
+               'once there is space')
+        raise BagWriteError(failure.errno, why, failure.filename)
+    print(f'record: wrote {total} messages on {len(recorder.counts)} topic(s) to {args.out}',
           file=sys.stderr)
     for topic in topics:
-        if topic not in subscriptions:
+        if topic not in recorder.subscriptions:
             print(f'record: no publisher of {topic} was seen', file=sys.stderr)
     return 0

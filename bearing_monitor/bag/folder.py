@@ -1,0 +1,122 @@
+"""What the bag tools may open: regular files inside the bag folder, nothing else.
+
+``metadata.yaml`` names the bag's files (``relative_file_paths``); a hostile
+or corrupt one could name ``../../../../etc/passwd``, an absolute path, or a
+file that is a symlink to somewhere else, and a folder may hold a FIFO (whose
+``open`` blocks for ever) or a device. The rules, checked before anything is
+opened:
+
+* an entry is a relative path without ``..`` components and without NUL;
+* the path, every symlink followed, stays inside the bag folder (itself
+  resolved the same way);
+* it is a regular file; a FIFO, a device, a socket or a folder is refused.
+
+:func:`open_regular` opens with ``O_NONBLOCK`` and checks the opened file
+again (``fstat``), so even a file swapped for a FIFO after the check does
+not block the reader.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import pathlib
+import stat
+from typing import BinaryIO
+
+__all__ = ['MISSING', 'check_inside', 'check_listed_entry', 'file_kind', 'open_regular',
+           'read_limited']
+
+#: :func:`check_inside`'s answer for a path that does not exist.
+MISSING = 'does not exist'
+
+
+def file_kind(mode: int) -> str:
+    """'a FIFO', 'a character device', ... for an ``st_mode`` that is not a regular file."""
+    kinds = ((stat.S_ISFIFO, 'a FIFO'), (stat.S_ISCHR, 'a character device'),
+             (stat.S_ISBLK, 'a block device'), (stat.S_ISSOCK, 'a socket'),
+             (stat.S_ISDIR, 'a folder'))
+    return next((name for test, name in kinds if test(mode)), 'not a regular file')
+
+
+def check_inside(folder: pathlib.Path, path: pathlib.Path) -> str:
+    """Why ``path`` may not be opened as a file of the bag in ``folder`` ('' if it may).
+
+    ``path`` must resolve (every symlink followed) to a regular file inside
+    the resolved ``folder``. Only ``lstat``/``stat`` calls are made, nothing is
+    opened. Returns :data:`MISSING` for a path that does not exist.
+    """
+    try:
+        root = os.path.realpath(folder)
+        real = os.path.realpath(path)
+    except (OSError, ValueError) as exc:
+        return f'cannot be resolved ({exc})'
+    if real == root:
+        return 'is the bag folder itself, not a file'
+    if os.path.commonpath([root, real]) != root:
+        return f'resolves outside the bag folder, to {real} (through a symlink)'
+    try:
+        mode = os.stat(real).st_mode
+    except FileNotFoundError:
+        return MISSING
+    except OSError as exc:
+        return f'cannot be read ({exc.strerror})'
+    if not stat.S_ISREG(mode):
+        return f'is {file_kind(mode)}, not a regular file'
+    return ''
+
+
+def check_listed_entry(folder: pathlib.Path, entry: str) -> tuple[pathlib.Path | None, str]:
+    """``(path, '')`` for a ``relative_file_paths`` entry that may be read, else ``(None, why)``.
+
+    ``why`` is :data:`MISSING` for an acceptable entry naming no file.
+    """
+    if not entry:
+        return None, 'is empty'
+    if '\x00' in entry:
+        return None, 'contains a NUL byte'
+    pure = pathlib.PurePosixPath(entry)
+    if pure.is_absolute():
+        return None, 'is an absolute path, outside the bag folder'
+    if '..' in pure.parts:
+        return None, "contains '..', leading outside the bag folder"
+    path = folder / entry
+    why = check_inside(folder, path)
+    return (path, '') if not why else (None, why)
+
+
+def open_regular(path: pathlib.Path) -> BinaryIO:
+    """Open a regular file for reading without ever blocking (FIFO) or using a device.
+
+    Raises
+    ------
+    OSError
+        It cannot be opened, or it is not a regular file (``strerror`` says
+        what it is, e.g. 'a FIFO, not a regular file').
+    """
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, 'O_NOCTTY', 0) | os.O_CLOEXEC
+    fd = os.open(path, flags)
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise OSError(errno.EINVAL, f'{file_kind(mode)}, not a regular file', str(path))
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, 'rb')
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_limited(path: pathlib.Path, limit: int) -> bytes | None:
+    """The bytes of a regular file, or None when it is longer than ``limit`` (nothing read).
+
+    Raises
+    ------
+    OSError
+        As :func:`open_regular`, or a read error.
+    """
+    with open_regular(path) as fh:
+        if os.fstat(fh.fileno()).st_size > limit:
+            return None
+        data = fh.read(limit + 1)
+    return data if len(data) <= limit else None

@@ -1,0 +1,97 @@
+"""Options several sub-commands share: the bearing (preset or geometry) and the namespace.
+
+``--bearing PRESET`` names a preset
+(:data:`~bearing_monitor.core.physics.bearing.PRESETS`); ``--geometry
+N,BALL_M,PITCH_M[,ANGLE_DEG]`` gives any rolling bearing by the four numbers
+its kinematics need, SI (metres, the contact angle in degrees), the same
+numbers as the nodes' ``bearing_n_balls`` ... parameters and a rig file's
+``geometry``. ``--namespace NS`` names the rig namespace whose topics a
+command reads, writes or publishes (``/rig1``: ``/rig1/bearing/accel`` ...).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from bearing_monitor.core.physics.bearing import (
+    GEOMETRY_FIELDS,
+    PRESETS,
+    BearingGeometry,
+    geometry_from_numbers,
+    geometry_numbers,
+)
+from bearing_monitor.errors import InputError
+from bearing_monitor.wire.topics import check_namespace
+
+__all__ = ['add_bearing_options', 'add_namespace_option', 'bearing_geometry', 'namespace_of',
+           'parse_geometry']
+
+
+def add_bearing_options(parser: argparse.ArgumentParser, *, what: str = 'the file') -> None:
+    """``--bearing PRESET`` and ``--geometry N,BALL_M,PITCH_M[,ANGLE_DEG]`` (one of them)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument('--bearing', default=None, metavar='PRESET',
+                       help=f'bearing preset ({", ".join(PRESETS)}); overrides {what}')
+    group.add_argument('--geometry', default=None, metavar='N,BALL_M,PITCH_M[,ANGLE_DEG]',
+                       help='any rolling bearing by its geometry: number of balls, ball and '
+                            'pitch diameters in metres, contact angle in degrees (default 0), '
+                            f'e.g. 9,7.94e-3,39.04e-3 for a 6205; overrides {what}')
+
+
+def add_namespace_option(parser: argparse.ArgumentParser, help_text: str) -> None:
+    """``--namespace NS`` (default: the root namespace, or what the bag holds)."""
+    parser.add_argument('--namespace', default=None, metavar='NS', help=help_text)
+
+
+def parse_geometry(text: str) -> BearingGeometry:
+    """The bearing of ``--geometry N,BALL_M,PITCH_M[,ANGLE_DEG]``.
+
+    >>> g = parse_geometry('9,7.94e-3,39.04e-3')
+    >>> g.n_balls, round(g.orders().bpfo_hz, 3)
+    (9, 3.585)
+
+    Raises
+    ------
+    InputError
+        Not three or four numbers, a ball count that is not a whole number,
+        or numbers that are no bearing (the field and value named).
+    """
+    parts = [p.strip() for p in str(text).split(',')]
+    try:
+        numbers = [float(p) for p in parts]
+    except ValueError:
+        numbers = []
+    if len(parts) not in (3, 4) or len(numbers) != len(parts):
+        msg = (f'--geometry must be 3 or 4 numbers N,BALL_M,PITCH_M[,ANGLE_DEG] '
+               f'({", ".join(GEOMETRY_FIELDS)}; got {text!r})')
+        raise InputError(msg)
+    if not (math.isfinite(numbers[0]) and numbers[0].is_integer()):
+        msg = f'--geometry: n_balls must be a whole number (got {parts[0]!r})'
+        raise InputError(msg)
+    try:
+        return geometry_from_numbers(*numbers, name='custom')
+    except ValueError as exc:
+        msg = f'--geometry: {exc}'
+        raise InputError(msg) from None
+
+
+def bearing_geometry(args: argparse.Namespace) -> dict[str, Any] | None:
+    """``--geometry`` as the geometry mapping of a rig or recording (None when not given)."""
+    text = getattr(args, 'geometry', None)
+    if text is None:
+        return None
+    return dict(geometry_numbers(parse_geometry(text)), name='custom')
+
+
+def namespace_of(args: argparse.Namespace) -> str | None:
+    """``--namespace`` checked as a ROS namespace (None when not given)."""
+    ns = getattr(args, 'namespace', None)
+    if ns is None:
+        return None
+    try:
+        return check_namespace(ns)
+    except InputError as exc:
+        msg = f'--namespace: {exc}'
+        raise InputError(msg) from None

@@ -1,0 +1,343 @@
+"""Envelope analysis of a window of samples: what the envelope node computes.
+
+Per channel: sensor validation, spectrum, cepstral pre-whitening, band
+selection over the fast-kurtogram tree, squared envelope spectrum, kurtosis,
+ISO 20816-3 velocity RMS and zone (:func:`analyze_window`). The diagnosis
+(:mod:`bearing_monitor.core.diagnosis.diagnose`) reads only the fields of
+:class:`ChannelAnalysis` that travel over the topics, so the envelope node
+and the diagnosis node can run in different processes.
+
+The method is the benchmark chain of Randall & Antoni (MSSP 25, 2011) and
+Smith & Randall (MSSP 64-65, 2015) for the CWRU data; docs/analysis.md
+explains each choice and shows the results on the real recordings.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import scipy.fft
+import scipy.signal
+
+from bearing_monitor.core.config import check, param, validate
+from bearing_monitor.core.dsp.cepstrum import whiten_spectrum
+from bearing_monitor.core.dsp.envelope import squared_envelope_spectra
+from bearing_monitor.core.dsp.kurtogram import Kurtogram, fast_kurtogram
+from bearing_monitor.core.dsp.sensor import (
+    SensorCheck,
+    SensorCheckConfig,
+    check_sensors,
+    excise_invalid,
+)
+from bearing_monitor.core.dsp.severity import ZONE_LIMITS_MM_S, iso_zone, velocity_rms_mm_s
+from bearing_monitor.core.dsp.spectra import amplitude_spectrum
+from bearing_monitor.errors import ConfigError
+
+__all__ = [
+    'BAND_SELECTIONS',
+    'AnalysisConfig',
+    'ChannelAnalysis',
+    'WindowAnalysis',
+    'analyze_window',
+]
+
+BAND_SELECTIONS = ('negentropy', 'kurtosis', 'fixed')
+ISO_SUPPORTS = ('rigid', 'flexible')
+
+
+@dataclass(frozen=True)
+class AnalysisConfig:
+    """Options of :func:`analyze_window`.
+
+    Parameters
+    ----------
+    band_selection : {'negentropy', 'kurtosis', 'fixed'}
+        How the demodulation band is chosen over the fast-kurtogram tree:
+        largest spectral negentropy of the squared envelope spectrum
+        (Antoni 2016, default; robust to isolated shocks), largest spectral
+        kurtosis (Antoni 2007), or ``fixed_band_hz``.
+    fixed_band_hz : (float, float) or None
+        Band used when ``band_selection == 'fixed'``, Hz.
+    prewhiten : bool
+        Cepstral pre-whitening before band selection and demodulation
+        (removes shaft harmonics and other discrete lines).
+    kurtogram_max_level : int
+        Deepest level of the 1/3-binary tree, 0..10.
+    min_bandwidth_hz : float
+        Narrowest band the selection may pick, Hz. The envelope spectrum
+        of a band of width B only holds modulation frequencies below B, so
+        this must exceed the highest fault line of interest (3 x BPFI).
+    envelope_max_hz : float
+        Squared envelope spectrum kept up to this frequency, Hz (every
+        channel of a window gets the same length and bin spacing).
+    envelope_segment_s : float
+        Welch segment length of the squared envelope spectrum, s (1 s gives
+        1 Hz bins; averaging more segments steadies the background).
+    spectrum_segment_s : float
+        Welch segment length of the raw amplitude spectrum, s.
+    taper_fraction : float
+        Tukey taper (total fraction of the window) applied before the FFT
+        that feeds whitening and demodulation; without it the wrap-around
+        jump of a finite record becomes one large impulse after whitening.
+    iso_group : int
+        ISO 20816-3 machine group (1 or 2).
+    iso_support : {'rigid', 'flexible'}
+        ISO 20816-3 support class.
+    sensor : SensorCheckConfig
+        Sensor-validation thresholds.
+    """
+
+    band_selection: str = param('negentropy', choices=BAND_SELECTIONS)
+    fixed_band_hz: tuple[float, float] | None = param(None, kind=float, length=2,
+                                                      nullable=True, lo=0.0)
+    prewhiten: bool = param(True)
+    kurtogram_max_level: int = param(4, lo=0, hi=10)
+    min_bandwidth_hz: float = param(500.0, lo=0.0, hi=1.0e6)
+    envelope_max_hz: float = param(1000.0, lo=0.0, lo_open=True, hi=1.0e6)
+    envelope_segment_s: float = param(1.0, lo=0.0, lo_open=True, hi=60.0)
+    spectrum_segment_s: float = param(1.0, lo=0.0, lo_open=True, hi=60.0)
+    taper_fraction: float = param(0.02, lo=0.0, hi=1.0, hi_open=True)
+    iso_group: int = param(2, lo=1, hi=2)
+    iso_support: str = param('rigid', choices=ISO_SUPPORTS)
+    sensor: SensorCheckConfig = field(default_factory=SensorCheckConfig)
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if self.fixed_band_hz is not None and self.fixed_band_hz[1] <= self.fixed_band_hz[0]:
+            msg = (f'fixed_band_hz must satisfy 0 <= lo < hi (got {self.fixed_band_hz!r})')
+            raise ConfigError(msg)
+        if self.band_selection == 'fixed' and self.fixed_band_hz is None:
+            msg = "band_selection='fixed' needs fixed_band_hz (got None)"
+            raise ConfigError(msg)
+        if (self.iso_group, self.iso_support) not in ZONE_LIMITS_MM_S:
+            msg = (f'iso_group/iso_support must be one of {sorted(ZONE_LIMITS_MM_S)} (got '
+                   f'{(self.iso_group, self.iso_support)!r})')
+            raise ConfigError(msg)
+        if not isinstance(self.sensor, SensorCheckConfig):
+            msg = f'sensor must be a SensorCheckConfig (got {type(self.sensor).__name__})'
+            raise ConfigError(msg)
+
+
+@dataclass(frozen=True)
+class ChannelAnalysis:
+    """Analysis of one channel of one window (docs/CONTRACTS.md section 2).
+
+    Attributes
+    ----------
+    name : str
+        Channel name.
+    fs_hz : float
+        Sample rate, Hz.
+    n_samples : int
+        Samples analysed: the window cut to the largest FFT-friendly length
+        (at most 1 % shorter; 10000 stays 10000).
+    sensor_status : str
+        ``'ok'`` or the failed check (see :mod:`bearing_monitor.core.dsp.sensor`).
+    sensor_detail : str
+        Human sentence, '' when ok.
+    spectrum_df_hz : float
+        Bin spacing of ``spectrum``, Hz.
+    spectrum : ndarray
+        One-sided amplitude spectrum, input units, bin k at k * spectrum_df_hz.
+    envelope_df_hz : float
+        Bin spacing of ``envelope_spectrum``, Hz.
+    envelope_spectrum : ndarray
+        Squared-envelope amplitude spectrum (relative units when pre-whitened).
+    band_hz : (float, float)
+        Demodulation band, Hz ((0, 0) for a rejected channel).
+    kurtosis : float
+        Kurtosis of the raw window (Pearson: 3 for Gaussian noise).
+    velocity_rms_mm_s : float
+        ISO 20816-3 velocity RMS, 10-1000 Hz, mm/s (NaN for unknown units).
+    iso_zone : str
+        'A' .. 'D', '' when unknown.
+    kurtogram : Kurtogram or None
+        Full kurtogram (not transported over topics).
+    excised_fraction : float
+        Share of the samples that were NaN/Inf and cut out before the analysis
+        (:func:`~bearing_monitor.core.dsp.sensor.excise_invalid`).
+    """
+
+    name: str
+    fs_hz: float
+    n_samples: int
+    sensor_status: str
+    sensor_detail: str
+    spectrum_df_hz: float
+    spectrum: npt.NDArray[np.float64]
+    envelope_df_hz: float
+    envelope_spectrum: npt.NDArray[np.float64]
+    band_hz: tuple[float, float]
+    kurtosis: float
+    velocity_rms_mm_s: float
+    iso_zone: str
+    kurtogram: Kurtogram | None = None
+    excised_fraction: float = 0.0
+
+
+@dataclass(frozen=True)
+class WindowAnalysis:
+    """All channels of one analysed window."""
+
+    channels: tuple[ChannelAnalysis, ...]
+
+    def channel(self, name: str) -> ChannelAnalysis:
+        """The channel called ``name``."""
+        for ch in self.channels:
+            if ch.name == name:
+                return ch
+        msg = f'no channel {name!r} (have {[c.name for c in self.channels]})'
+        raise KeyError(msg)
+
+    def subset(self, names: Sequence[str]) -> WindowAnalysis:
+        """The channels called ``names``, in that order (names not in the window are skipped)."""
+        by_name = {c.name: c for c in self.channels}
+        return WindowAnalysis(channels=tuple(by_name[n] for n in names if n in by_name))
+
+
+@functools.lru_cache(maxsize=16)
+def _tukey(n: int, fraction: float) -> npt.NDArray[np.float64]:
+    """Tukey taper of ``n`` samples (cached, read-only; ones when fraction is 0)."""
+    w = scipy.signal.windows.tukey(n, fraction) if fraction > 0 else np.ones(n)
+    w.flags.writeable = False
+    return w
+
+
+def _rejected(name: str, fs_hz: float, n: int, check: SensorCheck, df: float, n_spec: int,
+              env_df: float, n_env: int) -> ChannelAnalysis:
+    return ChannelAnalysis(
+        name=name, fs_hz=fs_hz, n_samples=n, sensor_status=check.status,
+        sensor_detail=check.detail, spectrum_df_hz=df, spectrum=np.zeros(n_spec),
+        envelope_df_hz=env_df, envelope_spectrum=np.zeros(n_env), band_hz=(0.0, 0.0),
+        kurtosis=float('nan'), velocity_rms_mm_s=float('nan'), iso_zone='', kurtogram=None)
+
+
+def _prepare(x: npt.ArrayLike,
+             channel_names: Sequence[str]) -> tuple[npt.NDArray[np.float64], tuple[str, ...]]:
+    """Samples as (C, n) float64 cut to an FFT-friendly n, and the names; or ValueError."""
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2:
+        msg = f'x must have shape (channels, samples) (got shape {arr.shape})'
+        raise ValueError(msg)
+    names = tuple(str(c) for c in channel_names)
+    if len(names) != arr.shape[0]:
+        msg = f'channel_names has {len(names)} names for {arr.shape[0]} channels'
+        raise ValueError(msg)
+    # A record of awkward length (CWRU files have large prime factors) costs
+    # several times more per FFT; dropping < 1 % of the tail avoids that.
+    n = scipy.fft.prev_fast_len(arr.shape[1], real=True) if arr.shape[1] > 64 else arr.shape[1]
+    return arr[:, :n], names
+
+
+def _bands(xo: npt.NDArray[np.float64], demod: npt.NDArray[np.complex128], fs_hz: float,
+           config: AnalysisConfig) -> tuple[list[tuple[float, float]], list[Kurtogram | None]]:
+    """Demodulation band (and kurtogram) of each valid channel."""
+    if config.band_selection == 'fixed':
+        assert config.fixed_band_hz is not None  # __post_init__ guarantees it
+        lo, hi = config.fixed_band_hz
+        return [(lo, min(hi, fs_hz / 2.0))] * xo.shape[0], [None] * xo.shape[0]
+    kgs: list[Kurtogram | None] = list(fast_kurtogram(
+        xo, fs_hz=fs_hz, max_level=config.kurtogram_max_level,
+        min_bandwidth_hz=min(config.min_bandwidth_hz, fs_hz / 2.0),
+        criterion=config.band_selection, ses_range_hz=(1.0, config.envelope_max_hz),
+        spectrum=demod))
+    return [k.band_hz for k in kgs if k is not None], kgs
+
+
+def _analyze_valid(xo: npt.NDArray[np.float64], names: Sequence[str], fs_hz: float,
+                   config: AnalysisConfig, units: str) -> list[ChannelAnalysis]:
+    """The full chain on the channels that passed the sensor checks (mean removed)."""
+    n = xo.shape[1]
+    df, spec_amp = amplitude_spectrum(xo, fs_hz=fs_hz, segment_s=config.spectrum_segment_s)
+    taper = _tukey(n, config.taper_fraction)
+    spec = scipy.fft.rfft(xo * taper, axis=-1)
+    gain = math.sqrt(float(np.mean(taper ** 2)))
+    vel = velocity_rms_mm_s(xo, fs_hz=fs_hz, units=units, spectrum=spec) / gain
+    sq = xo * xo  # xo ** 4 would take numpy's general pow path, 20x slower
+    m2 = np.mean(sq, axis=1)
+    kurt = np.mean(sq * sq, axis=1) / (m2 * m2)
+    demod = whiten_spectrum(spec) if config.prewhiten else spec
+    bands, kgs = _bands(xo, demod, fs_hz, config)
+    widest = max(hi - lo for lo, hi in bands)
+    env_df, ses_all = squared_envelope_spectra(
+        demod, n_samples=n, fs_hz=fs_hz, bands_hz=bands,
+        max_frequency_hz=config.envelope_max_hz, segment_s=config.envelope_segment_s,
+        min_rate_hz=2.0 * max(widest, config.envelope_max_hz))
+    out = []
+    for j, name in enumerate(names):
+        v = float(vel[j])
+        out.append(ChannelAnalysis(
+            name=name, fs_hz=fs_hz, n_samples=n, sensor_status='ok', sensor_detail='',
+            spectrum_df_hz=float(df), spectrum=spec_amp[j], envelope_df_hz=float(env_df),
+            envelope_spectrum=ses_all[j], band_hz=(float(bands[j][0]), float(bands[j][1])),
+            kurtosis=float(kurt[j]), velocity_rms_mm_s=v,
+            iso_zone=iso_zone(v, group=config.iso_group, support=config.iso_support),
+            kurtogram=kgs[j]))
+    return out
+
+
+def analyze_window(x: npt.ArrayLike, *, fs_hz: float, channel_names: Sequence[str],
+                   config: AnalysisConfig = AnalysisConfig(),
+                   units: str = 'm/s^2') -> WindowAnalysis:
+    """Analyse one window of every channel.
+
+    Parameters
+    ----------
+    x : array_like, shape (C, N) or (N,)
+        Acceleration samples, channel-major, in ``units``.
+    fs_hz : float
+        Sample rate, Hz.
+    channel_names : sequence of str
+        C names.
+    config : AnalysisConfig
+        Options.
+    units : str
+        ``'m/s^2'`` or ``'g'`` (velocity RMS converts), anything else gives
+        NaN velocity and an empty zone.
+
+    Returns
+    -------
+    WindowAnalysis
+        One :class:`ChannelAnalysis` per channel, in input order. A channel
+        that fails sensor validation carries its status and all-zero
+        spectra of the common length; it never reaches the FFT chain.
+
+    Raises
+    ------
+    ValueError
+        A bad ``fs_hz``, an array that is not 1-D or 2-D, or a name count
+        that does not match the channel count.
+    """
+    fs_hz = check('fs_hz', fs_hz, lo=0.0, lo_open=True)
+    x, names = _prepare(x, channel_names)
+    n = x.shape[1]
+    x, excised = excise_invalid(x, max_fraction=config.sensor.max_invalid_fraction)
+    checks = check_sensors(x, fs_hz=fs_hz, config=config.sensor)
+    ok = [i for i, c in enumerate(checks) if c.ok]
+    seg = int(min(n, max(2, round(config.spectrum_segment_s * fs_hz))))
+    df = fs_hz / seg if n >= 2 else fs_hz
+    n_spec = seg // 2 + 1 if n >= 2 else 0
+    results: dict[int, ChannelAnalysis] = {}
+    if ok:
+        xo = x[ok] - x[ok].mean(axis=1, keepdims=True)
+        valid = _analyze_valid(xo, [names[i] for i in ok], fs_hz, config, units)
+        results.update((i, dataclasses.replace(ch, excised_fraction=float(excised[i])))
+                       for i, ch in zip(ok, valid, strict=True))
+    first = results[ok[0]] if ok else None
+    env_df = first.envelope_df_hz if first is not None else 0.0
+    n_env = first.envelope_spectrum.size if first is not None else 0
+    if first is not None:
+        df = first.spectrum_df_hz
+    for i, c in enumerate(checks):
+        if i not in results:
+            results[i] = _rejected(names[i], fs_hz, n, c, float(df), n_spec if ok else 0,
+                                   env_df, n_env)
+    return WindowAnalysis(channels=tuple(results[i] for i in range(x.shape[0])))

@@ -1,0 +1,108 @@
+"""A whole record through the prognostics chain: snapshots -> indicators -> states.
+
+:func:`trend` is what the ``trend`` command and the benchmark run on a
+PRONOSTIA folder or npz: read, compute every snapshot's indicators in
+batches, and feed the rows one by one to a
+:class:`~bearing_monitor.core.health.tracker.HealthTracker` exactly as a
+live node would.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from bearing_monitor.core.health.indicators import (
+    PRONOSTIA_BEARING,
+    BearingGeometry,
+    IndicatorConfig,
+    IndicatorTable,
+    indicator_table,
+)
+from bearing_monitor.core.health.prior import PrognosticsPrior, load_prior
+from bearing_monitor.core.health.snapshots import Snapshots, read_snapshots
+from bearing_monitor.core.health.tracker import HealthState, HealthTracker, TrackerConfig
+
+__all__ = ['TrendResult', 'trend']
+
+_INDICATOR_CONFIG = IndicatorConfig()
+_TRACKER_CONFIG = TrackerConfig()
+
+
+@dataclass(frozen=True)
+class TrendResult:
+    """Indicators and health states of every snapshot of a record.
+
+    Attributes
+    ----------
+    source : str
+        Where the snapshots came from.
+    file_ids : ndarray of int
+        Original file number of each snapshot.
+    table : IndicatorTable
+        Indicators per snapshot (``t_s`` from the first snapshot, s).
+    states : tuple of HealthState
+        The tracker's state after each snapshot.
+    """
+
+    source: str
+    file_ids: npt.NDArray[np.int64]
+    table: IndicatorTable
+    states: tuple[HealthState, ...]
+
+    @property
+    def final(self) -> HealthState:
+        """State after the last snapshot."""
+        return self.states[-1]
+
+
+def trend(source: str | Path | Snapshots, *, rpm: float | None = None,
+          bearing: BearingGeometry | None = PRONOSTIA_BEARING,
+          indicator_config: IndicatorConfig = _INDICATOR_CONFIG,
+          tracker_config: TrackerConfig = _TRACKER_CONFIG,
+          prior: PrognosticsPrior | None = None) -> TrendResult:
+    """Health of one bearing over a record.
+
+    Parameters
+    ----------
+    source : str, Path or Snapshots
+        A folder of ``acc_NNNNN.csv`` files, a ``.npz`` in the shared layout
+        (:mod:`~bearing_monitor.core.health.snapshots`), or snapshots read
+        already.
+    rpm : float, optional
+        Shaft speed, rpm, when the record does not state it (CSV folders);
+        without any speed the fault-line indicators are NaN.
+    bearing : BearingGeometry or None
+        Geometry of the monitored bearing (None: unknown, the fault-line
+        indicators are NaN).
+    indicator_config, tracker_config : IndicatorConfig, TrackerConfig
+        Options.
+    prior : PrognosticsPrior, optional
+        Default: the shipped ``config/prognostics_prior.json``.
+
+    Returns
+    -------
+    TrendResult
+
+    Raises
+    ------
+    InputError
+        Unreadable or inconsistent input (see the readers).
+    """
+    if isinstance(source, Snapshots):
+        snaps = source
+    else:
+        opts = {} if rpm is None or Path(source).suffix.lower() == '.npz' else {'rpm': rpm}
+        snaps = read_snapshots(source, **opts)
+    shaft_hz = snaps.shaft_hz if snaps.shaft_hz is not None else (
+        None if rpm is None else rpm / 60.0)
+    table = indicator_table(snaps.x, t_s=snaps.t_s, fs_hz=snaps.fs_hz, channels=snaps.channels,
+                            shaft_hz=shaft_hz if bearing is not None else None,
+                            bearing=bearing or PRONOSTIA_BEARING, config=indicator_config)
+    tracker = HealthTracker(tracker_config, load_prior() if prior is None else prior)
+    states = tuple(tracker.update(float(table.t_s[i]), table.row(i))
+                   for i in range(len(table)))
+    return TrendResult(snaps.source, snaps.file_ids, table, states)

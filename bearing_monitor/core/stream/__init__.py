@@ -1,0 +1,1 @@
+"""The sensor stream: blocks, analysis windows cut from them, hysteresis of decisions."""

@@ -1,0 +1,170 @@
+"""Starting and stopping node processes: arguments, spin, shutdown, exit codes."""
+
+from __future__ import annotations
+
+import itertools
+import re
+import signal
+import sys
+from collections.abc import Callable, Sequence
+
+import rclpy
+import yaml
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+
+from bearing_monitor.errors import ConfigError
+from bearing_monitor.nodes.tuning import (
+    PROCESS_WAKE_REQUEST,
+    ProcessSettings,
+    freeze_startup_objects,
+    keep_heap,
+)
+
+__all__ = [
+    'STARTUP_ERRORS',
+    'RCLError',
+    'check_params_files',
+    'hold_wake_latency',
+    'shut_down_while_running',
+    'spin_nodes',
+    'startup_error_line',
+    'stop_on_signals',
+]
+
+#: Raised by ``rclpy.init`` for bad ``--ros-args`` (a params file that is missing or not
+#: valid YAML) and by rcl calls made after the context was shut down.
+RCLError = _rclpy.RCLError
+#: What starting a node raises for bad arguments, parameters or params files:
+#: :func:`spin_nodes` prints :func:`startup_error_line` and exits 2 on these.
+STARTUP_ERRORS = (ValueError, ParameterException, RCLError)
+
+
+def check_params_files(argv: Sequence[str]) -> None:
+    """Check each ``--params-file`` of the arguments: readable YAML holding a mapping.
+
+    rcl reports a missing or malformed params file on two lines (its own log
+    line and an ``RCLError``); this says it in one, naming the file.
+
+    Raises
+    ------
+    ConfigError
+        A params file does not exist, cannot be read, is not YAML or not a mapping.
+    """
+    for flag, path in itertools.pairwise(argv):
+        if flag != '--params-file':
+            continue
+        try:
+            with open(path, encoding='utf-8') as f:
+                content = yaml.safe_load(f)
+        except OSError as exc:
+            msg = f'params file {path!r} cannot be read: {exc.strerror or exc}'
+            raise ConfigError(msg) from None
+        except yaml.YAMLError as exc:
+            where = getattr(exc, 'problem_mark', None)
+            line = f' (line {where.line + 1})' if where is not None else ''
+            msg = f'params file {path!r} is not valid YAML{line}: {getattr(exc, "problem", exc)}'
+            raise ConfigError(msg) from None
+        if not isinstance(content, dict):
+            msg = (f'params file {path!r} must map node names to ros__parameters '
+                   f'(got {type(content).__name__})')
+            raise ConfigError(msg)
+
+
+def shut_down_while_running(exc: BaseException) -> bool:
+    """True for an rcl error raised because the context was shut down (SIGTERM, SIGINT).
+
+    A callback already running when the signal handler shuts the context down fails
+    with ``RCLError: ... context is invalid``; that is the normal end of the node.
+    """
+    return isinstance(exc, RCLError) and not rclpy.ok()
+
+
+def startup_error_line(prog: str, exc: BaseException) -> str:
+    """One line saying why ``prog`` could not start (rcl's source locations dropped)."""
+    text = re.sub(r',\s*at\s+\S+:\d+', '', str(exc))
+    return f'{prog}: {" ".join(text.split())}'
+
+
+def hold_wake_latency(node: Node, settings: ProcessSettings) -> Callable[[], str]:
+    """Apply the node's ``cpu_wake_latency_us``; a function giving its diagnostics text.
+
+    -1 leaves the machine's idle policy alone; a value >= 0 is held by the
+    process' :data:`~bearing_monitor.nodes.tuning.PROCESS_WAKE_REQUEST` for
+    its life. A request the system refuses is logged as a warning and the
+    node runs on without it.
+    """
+    us = settings.cpu_wake_latency_us
+    why = PROCESS_WAKE_REQUEST.hold(us) if us >= 0 else ''
+    if why:
+        node.get_logger().warning(f'cpu_wake_latency_us {us} not applied: {why}')
+    elif us >= 0:
+        node.get_logger().info(f'holding CPU wake-up latency <= {us} us (PM QoS)')
+    return lambda: PROCESS_WAKE_REQUEST.describe(us, why)
+
+
+def spin_nodes(prog: str, factories: Sequence[Callable[[], Node]],
+               args: list[str] | None = None) -> int:
+    """Run nodes on one single-threaded executor until SIGINT/SIGTERM: every ``main``.
+
+    The Jazzy form of ros2/demos: ``rclpy.init``, spin, ``except
+    (KeyboardInterrupt, ExternalShutdownException): pass``, finally destroy the
+    nodes and ``rclpy.try_shutdown()``. Before spinning, the process is tuned
+    for latency (:func:`~bearing_monitor.nodes.tuning.keep_heap`, then
+    :func:`~bearing_monitor.nodes.tuning.freeze_startup_objects` once the
+    nodes exist; docs/nodes.md). A bad argument, parameter or params file
+    while starting is one line on stderr and exit status 2; an RCLError
+    raised because the context shut down under a timer (SIGTERM) is the
+    normal end.
+    """
+    argv = sys.argv if args is None else args
+    try:
+        check_params_files(argv)
+        rclpy.init(args=args)
+    except STARTUP_ERRORS as exc:
+        print(startup_error_line(prog, exc), file=sys.stderr)
+        return 2
+    keep_heap()
+    nodes: list[Node] = []
+    executor = SingleThreadedExecutor()
+    started = False
+    try:
+        for factory in factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
+        started = True
+        freeze_startup_objects()
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except STARTUP_ERRORS as exc:
+        if not started:
+            print(startup_error_line(prog, exc), file=sys.stderr)
+            return 2
+        if not shut_down_while_running(exc):
+            raise
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def stop_on_signals() -> dict[str, bool]:
+    """Make SIGINT and SIGTERM set ``flag['flag']`` instead of raising.
+
+    record and play must close their bag or hand over the last samples on
+    either signal, so they poll the flag rather than unwind from a
+    KeyboardInterrupt in the middle of a write.
+    """
+    stop = {'flag': False}
+
+    def _stop(signum: int, frame: object) -> None:  # noqa: ARG001 (signal handler signature)
+        stop['flag'] = True
+
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
+    return stop

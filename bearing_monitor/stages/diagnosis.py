@@ -1,0 +1,301 @@
+"""The diagnosis stage: analysed windows in, per-bearing decisions and statuses out."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from bearing_monitor.core.config import param, validate
+from bearing_monitor.core.diagnosis.analysis import WindowAnalysis
+from bearing_monitor.core.diagnosis.attribution import (
+    BearingChannels,
+    BearingWindow,
+    diagnose_bearings,
+)
+from bearing_monitor.core.diagnosis.diagnose import DiagnosisConfig
+from bearing_monitor.core.stream.blocks import BearingSpec, RigInfo
+from bearing_monitor.core.stream.hysteresis import (
+    BearingDecision,
+    HysteresisTracker,
+    TrackerConfig,
+)
+from bearing_monitor.core.vocabulary import Level
+from bearing_monitor.errors import ConfigError, InputError
+from bearing_monitor.stages.join import JoinedWindow, WindowJoin
+from bearing_monitor.stages.status import InputErrors, StatusReport
+
+__all__ = ['DiagnosedWindow', 'DiagnosisSettings', 'DiagnosisStage', 'FaultRow',
+           'diagnose_rig_window']
+
+
+@dataclass(frozen=True)
+class DiagnosisSettings:
+    """Settings of the diagnosis node that are not detection options.
+
+    Parameters
+    ----------
+    data_timeout_s : float
+        A bearing is STALE when no analysed window arrived for this long, s
+        (must exceed the window hop).
+    warn_hold_s : float
+        A refused message or an incomplete window keeps the input status at
+        WARN for this long after it happened, s.
+    bearing_names : tuple of str
+        Fallback bearing names (until bearing/rig arrives).
+    bearing_presets : tuple of str
+        Fallback bearing presets, one per bearing_names entry.
+    bearing_channels : tuple of str
+        Fallback comma-separated channels, one entry per bearing.
+    bearing_n_balls : tuple of int
+        Fallback bearings by geometry instead of preset: balls of each bearing
+        (empty: the presets; an entry 0 takes that bearing's preset).
+    bearing_ball_diameter_m : tuple of float
+        Ball diameter of each bearing given by geometry, m.
+    bearing_pitch_diameter_m : tuple of float
+        Pitch diameter of each bearing given by geometry, m.
+    bearing_contact_angle_deg : tuple of float
+        Contact angle of each bearing given by geometry, degrees.
+    shaft_speed_hz : float
+        Fallback shaft speed, Hz (until bearing/rig gives one).
+    qos_depth : int
+        History depth of the subscriptions.
+    diagnostics_period_s : float
+        Period of /diagnostics, s.
+    hardware_id : str
+        Names the rig in /diagnostics ('' = from the node namespace: /rig1 -> rig1);
+        a bearing's status is named rig/bearing.
+    """
+
+    data_timeout_s: float = param(3.0, lo=0.1, hi=3600.0)
+    warn_hold_s: float = param(3.0, lo=0.0, hi=3600.0)
+    bearing_names: tuple[str, ...] = param(('front', 'rear'), length=0)
+    bearing_presets: tuple[str, ...] = param(('6206', '6206'), length=0)
+    bearing_channels: tuple[str, ...] = param(('s1,s2', 's3,s4'), length=0)
+    bearing_n_balls: tuple[int, ...] = param((), kind=int, length=0, lo=0, hi=1000)
+    bearing_ball_diameter_m: tuple[float, ...] = param((), kind=float, length=0, lo=0.0)
+    bearing_pitch_diameter_m: tuple[float, ...] = param((), kind=float, length=0, lo=0.0)
+    bearing_contact_angle_deg: tuple[float, ...] = param((), kind=float, length=0, lo=0.0,
+                                                         hi=90.0)
+    shaft_speed_hz: float = param(25.0, lo=0.01, hi=1000.0)
+    qos_depth: int = param(100, lo=1, hi=100_000, read_only=True)
+    diagnostics_period_s: float = param(1.0, lo=0.05, hi=60.0, read_only=True)
+    hardware_id: str = param('')
+
+    def __post_init__(self) -> None:
+        validate(self)
+        n = (len(self.bearing_names), len(self.bearing_presets), len(self.bearing_channels))
+        if len(set(n)) != 1:
+            msg = (f'bearing_names, bearing_presets and bearing_channels must have the same '
+                   f'length (got {n[0]}, {n[1]}, {n[2]})')
+            raise ConfigError(msg)
+        geo = {'bearing_n_balls': self.bearing_n_balls,
+               'bearing_ball_diameter_m': self.bearing_ball_diameter_m,
+               'bearing_pitch_diameter_m': self.bearing_pitch_diameter_m}
+        lengths = {k: len(v) for k, v in geo.items()}
+        if self.bearing_contact_angle_deg:
+            lengths['bearing_contact_angle_deg'] = len(self.bearing_contact_angle_deg)
+        if self.bearing_n_balls and set(lengths.values()) != {n[0]}:
+            msg = (f'bearings by geometry need one entry per bearing_names entry ({n[0]}) in '
+                   f'each of {", ".join(lengths)} (got {lengths})')
+            raise ConfigError(msg)
+        try:
+            self.fallback_rig()
+        except InputError as exc:
+            raise ConfigError(str(exc)) from None
+
+    def _bearing(self, i: int) -> BearingSpec:
+        spec = BearingSpec(preset=self.bearing_presets[i],
+                           channels=tuple(self.bearing_channels[i].split(',')))
+        if self.bearing_n_balls and self.bearing_n_balls[i]:
+            spec['geometry'] = {
+                'n_balls': self.bearing_n_balls[i],
+                'ball_diameter_m': self.bearing_ball_diameter_m[i],
+                'pitch_diameter_m': self.bearing_pitch_diameter_m[i],
+                'contact_angle_deg': (self.bearing_contact_angle_deg[i]
+                                      if self.bearing_contact_angle_deg else 0.0)}
+            spec['preset'] = self.bearing_presets[i] or self.bearing_names[i]
+        return spec
+
+    def fallback_rig(self) -> RigInfo:
+        """The rig these settings describe (used until bearing/rig arrives)."""
+        return RigInfo(bearings={n: self._bearing(i) for i, n in enumerate(self.bearing_names)},
+                       shaft_hz=self.shaft_speed_hz, source='diagnosis_node parameters')
+
+
+def diagnose_rig_window(analysis: WindowAnalysis, rig: RigInfo, *,
+                        config: DiagnosisConfig = DiagnosisConfig(),
+                        shaft_hz: float | None = None) -> dict[str, BearingWindow]:
+    """Diagnose each bearing of the rig on its own channels (shared lines attributed).
+
+    A rig with signature ``'spectrum'`` turns raw-spectrum scoring on.
+
+    Parameters
+    ----------
+    analysis : WindowAnalysis
+        Every channel of the window.
+    rig : RigInfo
+        Bearings, presets, channels, shaft speed.
+    config : DiagnosisConfig
+        Detection options.
+    shaft_hz : float, optional
+        Used when the rig does not give the shaft speed, Hz.
+
+    Raises
+    ------
+    InputError
+        No shaft speed known.
+    """
+    f_r = rig.shaft_hz if rig.shaft_hz is not None else shaft_hz
+    if f_r is None:
+        msg = 'shaft speed unknown: the rig gives none and no shaft_hz fallback is set'
+        raise InputError(msg)
+    if rig.signature == 'spectrum' and not config.raw_spectrum:
+        config = dataclasses.replace(config, raw_spectrum=True)
+    bearings = {name: BearingChannels(rig.geometry(name), tuple(spec['channels']))
+                for name, spec in rig.bearings.items()}
+    return diagnose_bearings(analysis, bearings, shaft_hz=f_r, config=config)
+
+
+@dataclass(frozen=True)
+class FaultRow:
+    """One bearing's row of ``bearing/fault_frequency``."""
+
+    bearing: str
+    detected_hz: float
+    expected_hz: float
+    confidence: float
+    level: Level
+
+    def values(self) -> list[float]:
+        """``[detected_hz, expected_hz, confidence, level]`` (NaN: none)."""
+        return [self.detected_hz, self.expected_hz, self.confidence, float(self.level)]
+
+
+@dataclass(frozen=True)
+class DiagnosedWindow:
+    """One window through :meth:`DiagnosisStage.diagnose`."""
+
+    rows: tuple[FaultRow, ...]
+    results: dict[str, BearingWindow]
+    decisions: dict[str, BearingDecision]
+
+
+class DiagnosisStage:
+    """The diagnosis node's logic: window join, diagnosis, hysteresis, statuses.
+
+    Parameters
+    ----------
+    tracker : TrackerConfig
+        Hysteresis.
+    diagnosis : DiagnosisConfig
+        Detection options.
+    settings : DiagnosisSettings
+        Stale limit, WARN hold, fallback rig.
+    now : float
+        Start time, s (monotonic): a bearing without a window is STALE from then on.
+    """
+
+    def __init__(self, tracker: TrackerConfig = TrackerConfig(),
+                 diagnosis: DiagnosisConfig = DiagnosisConfig(),
+                 settings: DiagnosisSettings = DiagnosisSettings(), *, now: float = 0.0) -> None:
+        self.tracker_config, self.diagnosis, self.settings = tracker, diagnosis, settings
+        self.tracker = HysteresisTracker(tracker)
+        self.join = WindowJoin()
+        self.errors = InputErrors(hold_s=settings.warn_hold_s)
+        self.windows = 0
+        self.latency_ms = math.nan
+        self.decisions: dict[str, BearingDecision] = {}
+        self._rig: RigInfo | None = None
+        self._fallback = settings.fallback_rig()
+        #: Shaft speed used when the rig gives none, Hz (None: such a rig is refused).
+        self.fallback_shaft_hz: float | None = settings.shaft_speed_hz
+        self._last_window: dict[str, float] = {}
+        self._started = now
+
+    @property
+    def rig(self) -> RigInfo:
+        """The rig description in use (bearing/rig, or the fallback settings)."""
+        return self._rig if self._rig is not None else self._fallback
+
+    def configure(self, tracker: TrackerConfig, diagnosis: DiagnosisConfig,
+                  settings: DiagnosisSettings) -> None:
+        """Apply validated new options (new hysteresis settings restart the tracker)."""
+        if tracker != self.tracker_config:
+            self.tracker = HysteresisTracker(tracker)
+        self.tracker_config, self.diagnosis, self.settings = tracker, diagnosis, settings
+        self._fallback = settings.fallback_rig()
+        self.fallback_shaft_hz = settings.shaft_speed_hz
+        self.errors.hold_s = settings.warn_hold_s
+
+    def set_rig(self, rig: RigInfo) -> None:
+        """Take a new bearing/rig description (other bearings: the tracks restart)."""
+        if self._rig is not None and rig.bearings != self._rig.bearings:
+            self.tracker.reset()
+            self.decisions.clear()
+        self._rig = rig
+
+    def add_part(self, part: str, value: Any, now: float) -> JoinedWindow | None:
+        """One decoded per-window part (see :class:`WindowJoin`); the window it completes."""
+        return self.join.add(part, value, now)
+
+    def diagnose(self, analysis: WindowAnalysis, *, window_seq: int, stamp_ns: int,
+                 now: float) -> DiagnosedWindow:
+        """Diagnose one analysed window at time ``now`` (s, monotonic)."""
+        results = diagnose_rig_window(analysis, self.rig, config=self.diagnosis,
+                                      shaft_hz=self.fallback_shaft_hz)
+        rows, decisions = [], {}
+        for bearing, bw in results.items():
+            dec = self.tracker.update(bearing, bw.diagnosis, expected=bw.expected,
+                                      note=bw.note, window_seq=window_seq, stamp_ns=stamp_ns)
+            decisions[bearing] = dec
+            self._last_window[bearing] = now
+            rows.append(FaultRow(
+                bearing, dec.frequency_hz if dec.frequency_hz is not None else math.nan,
+                dec.expected_hz if dec.expected_hz is not None else math.nan,
+                dec.confidence, dec.level))
+        self.decisions.update(decisions)
+        self.windows += 1
+        return DiagnosedWindow(tuple(rows), results, decisions)
+
+    def _bearing_status(self, bearing: str, now: float) -> StatusReport:
+        spec = self.rig.bearings[bearing]
+        last = self._last_window.get(bearing)
+        dec = self.decisions.get(bearing)
+        quiet = now - (last if last is not None else self._started)
+        values: dict[str, Any] = {'preset': spec['preset'], 'channels': list(spec['channels'])}
+        if dec is not None:
+            values.update({
+                'fault': dec.fault, 'found_hz': dec.frequency_hz or math.nan,
+                'expected_hz': dec.expected_hz or math.nan, 'confidence': dec.confidence,
+                'candidate': dec.candidate, 'streak': dec.streak,
+                'severity_zone': dec.iso_zone, 'velocity_rms_mm_s': dec.velocity_rms_mm_s,
+                'band_hz': list(dec.band_hz), 'sensor_status': dec.sensor_status,
+                'window_seq': dec.window_seq})
+        hw = f'{self.settings.hardware_id or "rig"}/{bearing}'
+        task = f'{bearing} bearing'
+        if dec is None or quiet > self.settings.data_timeout_s:
+            text = f'no data for {quiet:.1f} s' if last is not None else 'waiting for data'
+            return StatusReport(task, hw, Level.STALE, text, values)
+        return StatusReport(task, hw, dec.level, dec.message, values)
+
+    def statuses(self, now: float) -> list[StatusReport]:
+        """One status per bearing and the input status at ``now`` (s): pure."""
+        out = [self._bearing_status(b, now) for b in self.rig.bearings]
+        values: dict[str, Any] = {
+            'windows': self.windows, 'incomplete_windows': self.join.incomplete,
+            'latency_ms': self.latency_ms, 'rig_source': self.rig.source,
+            'data_timeout_s': self.settings.data_timeout_s}
+        values.update(self.errors.values())
+        recent_gap = now - self.join.last_incomplete_at < self.settings.warn_hold_s
+        level = Level.WARN if self.errors.recent(now) or recent_gap else Level.OK
+        if self.errors.total:
+            text = f'{self.errors.total} malformed messages'
+        else:
+            text = f'{self.windows} windows diagnosed'
+        if recent_gap:
+            text += f'; {self.join.incomplete} incomplete windows'
+        out.append(StatusReport('input', self.settings.hardware_id or 'rig', level, text,
+                                values))
+        return out

@@ -1,0 +1,184 @@
+"""The envelope-analysis stage: blocks in, analysed windows and an input status out."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from bearing_monitor.core.config import param, validate
+from bearing_monitor.core.diagnosis.analysis import AnalysisConfig, WindowAnalysis, analyze_window
+from bearing_monitor.core.stream.blocks import AccelBlock
+from bearing_monitor.core.stream.windows import StreamConfig, StreamCounters, Window, WindowBuffer
+from bearing_monitor.core.vocabulary import Level
+from bearing_monitor.stages.status import InputErrors, StatusReport
+from bearing_monitor.wire.payloads import transported, window_status
+from bearing_monitor.wire.topics import ACCEL
+
+__all__ = ['AnalysedWindow', 'EnvelopeSettings', 'EnvelopeStage', 'analyze_transported']
+
+
+@dataclass(frozen=True)
+class EnvelopeSettings:
+    """Settings of the envelope node that are not analysis options.
+
+    Parameters
+    ----------
+    qos_depth : int
+        History depth of the subscription and of the outputs.
+    diagnostics_period_s : float
+        Period of the input status on /diagnostics, s.
+    data_timeout_s : float
+        The input is STALE when no accel block arrived for this long, s.
+    warn_hold_s : float
+        A lost or out-of-order block, a refused message, a restart of the
+        stream or a failed analysis keeps the status at WARN (ERROR) for this
+        long after it happened, s.
+    hardware_id : str
+        Names the rig in /diagnostics ('' = from the node namespace: /rig1 -> rig1).
+    """
+
+    qos_depth: int = param(100, lo=1, hi=100_000, read_only=True)
+    diagnostics_period_s: float = param(1.0, lo=0.05, hi=60.0, read_only=True)
+    data_timeout_s: float = param(5.0, lo=0.1, hi=3600.0)
+    warn_hold_s: float = param(3.0, lo=0.0, hi=3600.0)
+    hardware_id: str = param('')
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass(frozen=True)
+class AnalysedWindow:
+    """One window through the analysis, as the four per-window topics carry it.
+
+    Attributes
+    ----------
+    window : Window
+        The samples and counters of the window.
+    analysis : WindowAnalysis
+        Every channel, rounded as the topics carry it (:func:`transported`).
+    status : dict
+        The ``bearing/window_status`` JSON object (with ``analysis_ms``).
+    """
+
+    window: Window
+    analysis: WindowAnalysis
+    status: dict[str, Any]
+
+
+def analyze_transported(window: Window, *, config: AnalysisConfig = AnalysisConfig(),
+                        units: str = 'm/s^2') -> WindowAnalysis:
+    """Analyse one window and round every channel as the topics carry it."""
+    result = analyze_window(window.data, fs_hz=window.fs_hz, channel_names=window.channel_names,
+                            config=config, units=units)
+    return WindowAnalysis(channels=tuple(transported(ch) for ch in result.channels))
+
+
+class EnvelopeStage:
+    """The envelope node's logic: window buffer, analysis, counters, input status.
+
+    Parameters
+    ----------
+    stream : StreamConfig
+        Window length and overlap.
+    analysis : AnalysisConfig
+        Analysis options.
+    settings : EnvelopeSettings
+        Stale limit and WARN hold.
+    """
+
+    def __init__(self, stream: StreamConfig = StreamConfig(),
+                 analysis: AnalysisConfig = AnalysisConfig(),
+                 settings: EnvelopeSettings = EnvelopeSettings()) -> None:
+        self.stream, self.analysis, self.settings = stream, analysis, settings
+        self.buffer = WindowBuffer(stream)
+        self.errors = InputErrors(hold_s=settings.warn_hold_s)
+        self.units = 'm/s^2'
+        self.analysis_ms = 0.0
+        self.analysis_errors = 0
+        self.last_analysis_error = ''
+        self._failed_at = -math.inf
+        self._loss_at = -math.inf
+        self._restart_at = -math.inf
+        self._last_block: float | None = None
+
+    @property
+    def counters(self) -> StreamCounters:
+        """What the window buffer has seen."""
+        return self.buffer.counters
+
+    def configure(self, stream: StreamConfig, analysis: AnalysisConfig,
+                  settings: EnvelopeSettings) -> None:
+        """Apply validated new options (a new window length restarts the buffer)."""
+        if stream != self.stream:
+            counters = self.buffer.counters
+            self.buffer = WindowBuffer(stream)
+            self.buffer.counters = counters
+        self.stream, self.analysis, self.settings = stream, analysis, settings
+        self.errors.hold_s = settings.warn_hold_s
+
+    def push(self, block: AccelBlock, now: float) -> list[AnalysedWindow]:
+        """Add one block received at ``now`` (s, monotonic); the windows it completes."""
+        self._last_block = now
+        c = self.counters
+        before = (c.lost_blocks, c.out_of_order_blocks, c.restarts)
+        windows = self.buffer.push(block)
+        if (c.lost_blocks, c.out_of_order_blocks) != before[:2]:
+            self._loss_at = now
+        if c.restarts != before[2]:
+            self._restart_at = now
+        out = []
+        for window in windows:
+            t = time.perf_counter()
+            try:
+                analysis = analyze_transported(window, config=self.analysis, units=self.units)
+            except (ValueError, ArithmeticError) as exc:
+                # the block was fine; the analysis could not use this window
+                self.analysis_errors += 1
+                self.last_analysis_error = f'window {window.window_seq}: {exc}'
+                self._failed_at = now
+                continue
+            self.analysis_ms = 1e3 * (time.perf_counter() - t)
+            status = window_status(window, analysis)
+            status['analysis_ms'] = self.analysis_ms
+            out.append(AnalysedWindow(window, analysis, status))
+        return out
+
+    def status(self, now: float, *, topic: str = ACCEL, publishers: int | None = None
+               ) -> StatusReport:
+        """The input status at time ``now`` (s, monotonic): a pure function of the state.
+
+        ``topic`` (the resolved input name) and ``publishers`` (how many the
+        graph has) only word the STALE message: a remap or namespace that
+        leaves the node without input says so.
+        """
+        c = self.counters
+        hold = self.settings.warn_hold_s
+        if now - self._failed_at < hold:
+            level, text = Level.ERROR, f'analysis failed: {self.last_analysis_error}'
+        elif now - self._restart_at < hold:
+            level = Level.WARN
+            text = f'stream restarted ({c.restarts} so far): {c.last_restart}'
+        elif self.errors.recent(now) or now - self._loss_at < hold:
+            level = Level.WARN
+            text = (f'{self.errors.total} malformed messages, {c.lost_blocks} lost and '
+                    f'{c.out_of_order_blocks} out-of-order blocks')
+        elif self._last_block is None or now - self._last_block > self.settings.data_timeout_s:
+            pubs = '' if publishers is None else f', {publishers} publisher(s)'
+            since = ('received' if self._last_block is None
+                     else f'for {now - self._last_block:.1f} s')
+            level, text = Level.STALE, f'no blocks on {topic} {since}{pubs}'
+        else:
+            level, text = Level.OK, f'{c.windows} windows analysed'
+        values: dict[str, Any] = {
+            'blocks': c.blocks, 'windows': c.windows, 'lost_blocks': c.lost_blocks,
+            'out_of_order_blocks': c.out_of_order_blocks,
+            'duplicate_blocks': c.duplicate_blocks, 'restarts': c.restarts,
+            'last_restart': c.last_restart,
+            'analysis_ms': self.analysis_ms, 'analysis_errors': self.analysis_errors,
+            'window_s': self.stream.window_s, 'overlap': self.stream.overlap,
+            'data_timeout_s': self.settings.data_timeout_s}
+        values.update(self.errors.values())
+        return StatusReport('input', self.settings.hardware_id or 'rig', level, text, values)

@@ -1,0 +1,283 @@
+"""The array topics: 2-D ``Float32MultiArray`` layouts, encoded and decoded.
+
+Layout (all ``std_msgs/Float32MultiArray``, ``data_offset`` 0, row-major):
+
+* ``bearing/accel``: ``dim[0]`` label ``channel:s1,s2,s3,s4``, size C, stride
+  C*N; ``dim[1]`` label ``sample:fs_hz=10000.0;seq=17;stamp_ns=...``, size N,
+  stride N. Data channel-major, m/s^2.
+* ``bearing/spectrum`` and ``bearing/envelope_spectrum``: ``dim[0]`` as
+  above (size C); ``dim[1]`` label ``bin:df_hz=...;window_seq=...;stamp_ns=...``,
+  size K. Bin k is at k*df_hz.
+* ``bearing/band``: ``dim[0]`` channels; ``dim[1]`` label
+  ``band_hz:window_seq=...;stamp_ns=...``, size 2 (low edge, high edge), Hz.
+* ``bearing/fault_frequency``: ``dim[0]`` label ``bearing:front,rear``, size B;
+  ``dim[1]`` label ``fault:window_seq=...;stamp_ns=...``, size 4: detected fault
+  frequency Hz (NaN when no fault is declared), expected frequency of that
+  fault Hz (NaN when none), confidence [0, 1], diagnostic level (0 OK, 1 WARN,
+  2 ERROR, 3 STALE).
+
+Encoders return an :class:`Array2D` (what :mod:`bearing_monitor.msgs` puts in
+a message); decoders accept any object with the ROS attribute names and raise
+:class:`~bearing_monitor.errors.InputError` on anything malformed.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from bearing_monitor.core.stream.blocks import MAX_BLOCK_VALUES, AccelBlock, check_channel_names
+from bearing_monitor.errors import InputError
+from bearing_monitor.wire.labels import (
+    format_kv,
+    format_names,
+    get_float,
+    get_int,
+    parse_kv,
+    parse_names,
+)
+from bearing_monitor.wire.topics import (
+    ACCEL,
+    BAND,
+    FAULT_FREQUENCY,
+    SPECTRUM,
+)
+
+__all__ = [
+    'FAULT_FIELDS', 'Array2D', 'BandBlock', 'FaultFrequencyBlock', 'MultiArrayLike',
+    'SpectrumBlock', 'decode_accel', 'decode_band', 'decode_fault_frequency',
+    'decode_spectrum', 'encode_accel', 'encode_band', 'encode_fault_frequency',
+    'encode_spectrum',
+]
+
+#: Fields of the second dimension of ``bearing/fault_frequency``, in order.
+FAULT_FIELDS = ('detected_hz', 'expected_hz', 'confidence', 'level')
+
+
+class MultiArrayLike(Protocol):
+    """What a decoder reads: ``layout.dim[i].label/size/stride``, ``layout.data_offset``,
+    ``data``."""
+
+    layout: Any
+    data: Any
+
+
+@dataclass(frozen=True)
+class Array2D:
+    """An encoded 2-D array message: dimension labels and float32 row-major data."""
+
+    label0: str
+    label1: str
+    rows: int
+    cols: int
+    data: array.array[float]
+
+
+def _make(names: Sequence[str], name0: str, label1: str, values: npt.ArrayLike) -> Array2D:
+    v = np.asarray(values)
+    rows, cols = v.shape
+    data = array.array('f', np.ascontiguousarray(v, dtype=np.float32).tobytes())
+    return Array2D(format_names(name0, list(names)), label1, rows, cols, data)
+
+
+def unpack(msg: MultiArrayLike, topic: str, *, max_cols: int | None = None, min_cols: int = 1,
+           ) -> tuple[str, str, npt.NDArray[np.float32]]:
+    """Check a 2-D layout; return (label0, label1, data as (rows, cols) float32)."""
+    try:
+        dims = list(msg.layout.dim)
+        offset = int(msg.layout.data_offset)
+        raw = msg.data
+    except AttributeError as exc:
+        err = f'{topic}: not a Float32MultiArray ({exc})'
+        raise InputError(err) from None
+    if len(dims) != 2:
+        err = f'{topic}: layout must have 2 dimensions (got {len(dims)})'
+        raise InputError(err)
+    if offset != 0:
+        err = f'{topic}: layout.data_offset must be 0 (got {offset})'
+        raise InputError(err)
+    rows, cols = int(dims[0].size), int(dims[1].size)
+    limit = MAX_BLOCK_VALUES if max_cols is None else max_cols
+    if rows < 1 or cols < min_cols or rows * cols > MAX_BLOCK_VALUES or cols > limit:
+        err = (f'{topic}: absurd array size {rows} x {cols} (limit {MAX_BLOCK_VALUES} values'
+               f'{"" if max_cols is None else f", {max_cols} columns"})')
+        raise InputError(err)
+    if int(dims[0].stride) != rows * cols or int(dims[1].stride) != cols:
+        err = (f'{topic}: strides must be ({rows * cols}, {cols}) for a {rows} x {cols} '
+               f'row-major array (got ({dims[0].stride}, {dims[1].stride}))')
+        raise InputError(err)
+    data = np.asarray(raw, dtype=np.float32).ravel()
+    if data.size != rows * cols:
+        err = f'{topic}: layout says {rows} x {cols} = {rows * cols} values, data has {data.size}'
+        raise InputError(err)
+    return str(dims[0].label), str(dims[1].label), data.reshape(rows, cols)
+
+
+def _rows(label0: str, name: str, topic: str, rows: int) -> tuple[str, ...]:
+    names = parse_names(label0, name, topic)
+    if len(names) != rows:
+        err = f'{topic}: label names {len(names)} channels, dim[0].size is {rows}'
+        raise InputError(err)
+    return names
+
+
+# ------------------------------------------------------------------- accel
+def encode_accel(block: AccelBlock) -> Array2D:
+    """One block as the ``bearing/accel`` array."""
+    label = format_kv('sample', {'fs_hz': repr(block.fs_hz), 'seq': block.seq,
+                                 'stamp_ns': block.stamp_ns})
+    return _make(block.channel_names, 'channel', label, block.data)
+
+
+def decode_accel(msg: MultiArrayLike) -> AccelBlock:
+    """Unpack a ``bearing/accel`` message into a validated :class:`AccelBlock`.
+
+    Raises
+    ------
+    InputError
+        Wrong layout or labels, data length not matching the layout, an
+        absurd size, non-finite samples.
+    """
+    label0, label1, data = unpack(msg, ACCEL)
+    names = _rows(label0, 'channel', ACCEL, data.shape[0])
+    kv = parse_kv(label1, 'sample', ACCEL)
+    return AccelBlock(data.astype(np.float64), get_float(kv, 'fs_hz', ACCEL), names,
+                      get_int(kv, 'seq', ACCEL), get_int(kv, 'stamp_ns', ACCEL))
+
+
+# ---------------------------------------------------------------- spectra
+@dataclass(frozen=True)
+class SpectrumBlock:
+    """Per-channel spectra of one analysis window: ``data`` (C, K), bin k at ``k * df_hz`` Hz."""
+
+    data: npt.NDArray[np.float64]
+    df_hz: float
+    channel_names: tuple[str, ...]
+    window_seq: int
+    stamp_ns: int
+
+
+def encode_spectrum(spectra: npt.ArrayLike, *, df_hz: float, channel_names: Sequence[str],
+                    window_seq: int, stamp_ns: int) -> Array2D:
+    """(C, K) spectra (raw or envelope) of one window.
+
+    Parameters
+    ----------
+    spectra : array_like, shape (C, K)
+        One row per channel. K may be 0 (no channel passed the sensor
+        checks); NaN is allowed.
+    df_hz : float
+        Bin spacing, Hz (> 0; may be 0 when K is 0).
+    channel_names : sequence of str
+        C names.
+    window_seq : int
+        Analysis window sequence number.
+    stamp_ns : int
+        Stamp of the window's last sample, ns.
+    """
+    names = check_channel_names(channel_names, 'channel_names')
+    s = np.asarray(spectra, dtype=np.float64).reshape(len(names), -1)
+    if not (math.isfinite(df_hz) and (df_hz > 0 or (df_hz == 0 and s.shape[1] == 0))):
+        err = f'df_hz must be finite and > 0 (got {df_hz!r})'
+        raise InputError(err)
+    label = format_kv('bin', {'df_hz': repr(float(df_hz)), 'window_seq': int(window_seq),
+                              'stamp_ns': int(stamp_ns)})
+    return _make(names, 'channel', label, s)
+
+
+def decode_spectrum(msg: MultiArrayLike, topic: str = SPECTRUM) -> SpectrumBlock:
+    """Unpack a spectrum or envelope-spectrum message (NaN rows and K = 0 allowed)."""
+    label0, label1, data = unpack(msg, topic, min_cols=0)
+    names = _rows(label0, 'channel', topic, data.shape[0])
+    kv = parse_kv(label1, 'bin', topic)
+    df_hz = get_float(kv, 'df_hz', topic, positive=data.shape[1] > 0)
+    if df_hz < 0:
+        err = f'{topic}: df_hz must be >= 0 (got {df_hz!r})'
+        raise InputError(err)
+    return SpectrumBlock(data.astype(np.float64), df_hz, names,
+                         get_int(kv, 'window_seq', topic), get_int(kv, 'stamp_ns', topic))
+
+
+@dataclass(frozen=True)
+class BandBlock:
+    """Demodulation band per channel: ``bands`` (C, 2) low/high edge, Hz."""
+
+    bands: npt.NDArray[np.float64]
+    channel_names: tuple[str, ...]
+    window_seq: int
+    stamp_ns: int
+
+
+def encode_band(bands: npt.ArrayLike, *, channel_names: Sequence[str], window_seq: int,
+                stamp_ns: int) -> Array2D:
+    """The (C, 2) demodulation bands (low, high) Hz of one window."""
+    b = np.asarray(bands, dtype=np.float64).reshape(-1, 2)
+    names = check_channel_names(channel_names, 'channel_names')
+    if b.shape[0] != len(names):
+        err = f'bands shape {b.shape} does not match {len(names)} channels'
+        raise InputError(err)
+    label = format_kv('band_hz', {'window_seq': int(window_seq), 'stamp_ns': int(stamp_ns)})
+    return _make(names, 'channel', label, b)
+
+
+def decode_band(msg: MultiArrayLike) -> BandBlock:
+    """Unpack a ``bearing/band`` message."""
+    label0, label1, data = unpack(msg, BAND, max_cols=2)
+    names = parse_names(label0, 'channel', BAND)
+    if len(names) != data.shape[0] or data.shape[1] != 2:
+        err = f'{BAND}: expected {len(names)} x 2 values (got {data.shape})'
+        raise InputError(err)
+    kv = parse_kv(label1, 'band_hz', BAND)
+    return BandBlock(data.astype(np.float64), names, get_int(kv, 'window_seq', BAND),
+                     get_int(kv, 'stamp_ns', BAND))
+
+
+# ----------------------------------------------------------- fault frequency
+@dataclass(frozen=True)
+class FaultFrequencyBlock:
+    """Decoded ``bearing/fault_frequency``: one row per bearing.
+
+    ``values`` (B, 4): detected Hz (NaN: no fault declared), expected Hz,
+    confidence, diagnostic level (0..3).
+    """
+
+    values: npt.NDArray[np.float64]
+    bearing_names: tuple[str, ...]
+    window_seq: int
+    stamp_ns: int
+
+    def as_dict(self) -> dict[str, dict[str, float]]:
+        """``{bearing: {'detected_hz', 'expected_hz', 'confidence', 'level'}}``."""
+        return {b: dict(zip(FAULT_FIELDS, map(float, row), strict=True))
+                for b, row in zip(self.bearing_names, self.values, strict=True)}
+
+
+def encode_fault_frequency(values: npt.ArrayLike, *, bearing_names: Sequence[str],
+                           window_seq: int, stamp_ns: int) -> Array2D:
+    """(B, 4) rows ``(detected_hz, expected_hz, confidence, level)``."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1, len(FAULT_FIELDS))
+    names = check_channel_names(bearing_names, 'bearing_names')
+    if v.shape[0] != len(names):
+        err = f'fault values shape {v.shape} does not match {len(names)} bearings'
+        raise InputError(err)
+    label = format_kv('fault', {'window_seq': int(window_seq), 'stamp_ns': int(stamp_ns)})
+    return _make(names, 'bearing', label, v)
+
+
+def decode_fault_frequency(msg: MultiArrayLike) -> FaultFrequencyBlock:
+    """Unpack a ``bearing/fault_frequency`` message."""
+    topic = FAULT_FREQUENCY
+    label0, label1, data = unpack(msg, topic, max_cols=len(FAULT_FIELDS))
+    names = parse_names(label0, 'bearing', topic)
+    if len(names) != data.shape[0] or data.shape[1] != len(FAULT_FIELDS):
+        err = f'{topic}: expected {len(names)} x {len(FAULT_FIELDS)} values (got {data.shape})'
+        raise InputError(err)
+    kv = parse_kv(label1, 'fault', topic)
+    return FaultFrequencyBlock(data.astype(np.float64), names, get_int(kv, 'window_seq', topic),
+                               get_int(kv, 'stamp_ns', topic))

@@ -1,0 +1,75 @@
+"""RUL models on synthetic degradation with known parameters (bearing_monitor.core.health.rul)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from bearing_monitor.core.health.rul import degradation_rul, elapsed_rul, score_phm
+
+BETA = 2e-4          # index rise per second
+C = 0.1              # path variance per unit of index climbed
+FAIL = 2.0
+PRIOR = {'log_rate_mean': math.log(BETA), 'log_rate_sd': 1.15, 'diffusion': C,
+         'noise_sd': 0.02, 'failure_level': FAIL}
+
+
+def test_score_phm_values():
+    assert_allclose(score_phm([100.0] * 4, [100.0, 105.0, 80.0, 0.0]),
+                    [1.0, 0.5, 0.5, 0.5 ** 5])
+    assert score_phm(100.0, 1e9) == 0.0  # far too late: 0, not an overflow
+
+
+def test_elapsed_rule():
+    r = elapsed_rul(3600.0, ratio=0.25, ratio_low=0.1, ratio_high=4.0)
+    assert (r.rul_s, r.low_s, r.high_s) == (900.0, 360.0, 14400.0)
+
+
+def test_nearly_deterministic_exponential_degradation():
+    # Amplitude exp(0.6 + beta tau) with almost no wander: RUL = (D - HI) / beta.
+    for tau in (600.0, 3000.0):
+        hi = 0.6 + BETA * tau
+        r = degradation_rul(hi, 0.6, tau, **{**PRIOR, 'diffusion': 1e-4, 'noise_sd': 0.002})
+        assert_allclose(r.rul_s, (FAIL - hi) / BETA, rtol=0.05)
+        assert r.low_s < (FAIL - hi) / BETA < r.high_s
+
+
+def test_interval_covers_simulated_brownian_degradation():
+    rng = np.random.default_rng(11)
+    dt, hits, ratios = 10.0, 0, []
+    n_paths = 200
+    for _ in range(n_paths):
+        steps = BETA * dt + math.sqrt(C * BETA * dt) * rng.standard_normal(8000)
+        path = 0.6 + np.concatenate(([0.0], np.cumsum(steps)))
+        fail = int(np.argmax(path >= FAIL))
+        check = int(np.argmax(path >= 1.1))  # a third of the way to failure
+        truth = (fail - check) * dt
+        r = degradation_rul(path[check], 0.6, check * dt, **PRIOR)
+        hits += r.low_s <= truth <= r.high_s
+        ratios.append(r.rul_s / truth)
+    assert 0.8 <= hits / n_paths <= 1.0
+    assert 0.6 < np.median(ratios) < 1.5
+
+
+def test_faster_rise_means_shorter_life():
+    slow = degradation_rul(1.0, 0.6, 4000.0, **PRIOR)
+    fast = degradation_rul(1.0, 0.6, 400.0, **PRIOR)
+    assert fast.rul_s < 0.3 * slow.rul_s
+
+
+def test_failure_level_spread_keeps_a_running_bearing_alive():
+    above = degradation_rul(2.3, 0.6, 8000.0, **PRIOR)
+    assert above == degradation_rul(2.3, 0.6, 8000.0, **PRIOR, failure_level_sd=0.0)
+    assert above.rul_s == 0.0
+    spread = degradation_rul(2.3, 0.6, 8000.0, **PRIOR, failure_level_sd=0.5)
+    assert 0.0 < spread.low_s < spread.rul_s < spread.high_s
+
+
+def test_phm_action_sits_below_the_median():
+    med = degradation_rul(1.0, 0.6, 2000.0, **PRIOR)
+    act = degradation_rul(1.0, 0.6, 2000.0, **PRIOR, estimate='phm')
+    assert act.rul_s < med.rul_s
+    assert (act.low_s, act.high_s) == pytest.approx((med.low_s, med.high_s))

@@ -1,0 +1,172 @@
+"""The wire format (bearing_monitor.wire): layout, labels, JSON, rejection; no rclpy.
+
+Messages are plain objects with the ROS attribute names, as rosbags decodes
+them from a bag; the rclpy side is tested in test/node/test_msgs.py.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace as Obj
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+from support import sine_block
+
+from bearing_monitor.core.stream.blocks import AccelBlock, RigInfo
+from bearing_monitor.errors import InputError
+from bearing_monitor.wire import arrays, payloads, topics
+from bearing_monitor.wire.arrays import Array2D
+
+
+def as_msg(a: Array2D) -> Obj:
+    """A Float32MultiArray-like object of an encoding (what a bag decoder gives)."""
+    rows, cols = a.rows, a.cols
+    dims = [Obj(label=a.label0, size=rows, stride=rows * cols),
+            Obj(label=a.label1, size=cols, stride=cols)]
+    return Obj(layout=Obj(dim=dims, data_offset=0), data=list(a.data))
+
+
+def accel_msg(data, *, fs_hz, channel_names, seq, stamp_ns) -> Obj:
+    return as_msg(arrays.encode_accel(AccelBlock(np.asarray(data), fs_hz, tuple(channel_names),
+                                                 seq, stamp_ns)))
+
+NAMES = ('s1', 's2', 's3', 's4')
+
+_block = sine_block
+
+
+def test_accel_layout_follows_contract() -> None:
+    data = _block()
+    m = accel_msg(data, fs_hz=10000.0, channel_names=NAMES, seq=17,
+                          stamp_ns=1_700_000_000_123_456_789)
+    d0, d1 = m.layout.dim
+    assert (d0.label, d0.size, d0.stride) == ('channel:s1,s2,s3,s4', 4, 4000)
+    assert (d1.label, d1.size, d1.stride) == (
+        'sample:fs_hz=10000.0;seq=17;stamp_ns=1700000000123456789', 1000, 1000)
+    assert m.layout.data_offset == 0
+    # channel-major: the second row starts at index N
+    assert_allclose(m.data[1000:1010], data[1, :10].astype(np.float32))
+
+
+def test_accel_round_trip() -> None:
+    data = _block(c=3, n=257)
+    m = accel_msg(data, fs_hz=12800.0, channel_names=('x', 'y', 'z'), seq=3, stamp_ns=42)
+    back = arrays.decode_accel(m)
+    assert back.channel_names == ('x', 'y', 'z')
+    assert (back.fs_hz, back.seq, back.stamp_ns, back.n_samples) == (12800.0, 3, 42, 257)
+    assert back.data.dtype == np.float64
+    assert_array_equal(back.data, data.astype(np.float32).astype(np.float64))
+
+
+def _bad(**change) -> Obj:
+    m = accel_msg(_block(), fs_hz=10000.0, channel_names=NAMES, seq=1, stamp_ns=5)
+    if 'dims' in change:
+        m.layout.dim = change['dims']
+    if 'size1' in change:
+        m.layout.dim[1].size = change['size1']
+    if 'label0' in change:
+        m.layout.dim[0].label = change['label0']
+    if 'label1' in change:
+        m.layout.dim[1].label = change['label1']
+    if 'data' in change:
+        m.data = change['data']
+    return m
+
+
+@pytest.mark.parametrize(('change', 'words'), [
+    ({'dims': []}, 'layout must have 2 dimensions (got 0)'),
+    ({'label0': 'chan:s1,s2,s3,s4'}, "dim[0] label must start with 'channel:'"),
+    ({'label0': 'channel:s1,s2,s2,s4'}, 'duplicate channel names'),
+    ({'label0': 'channel:s1,s2,s3'}, 'label names 3 channels, dim[0].size is 4'),
+    ({'label1': 'sample:seq=1;stamp_ns=5'}, 'label lacks fs_hz='),
+    ({'label1': 'sample:fs_hz=-3;seq=1;stamp_ns=5'}, 'fs_hz must be finite and > 0'),
+    ({'label1': 'sample:fs_hz=nan;seq=1;stamp_ns=5'}, 'fs_hz must be finite'),
+    ({'label1': 'sample:fs_hz=1e4;seq=x;stamp_ns=5'}, 'seq is not an integer'),
+    ({'data': [0.0] * 3999}, 'data has 3999'),
+    ({'size1': 2**31}, 'absurd array size 4 x 2147483648'),
+    ({'data': [float('nan')] + [0.0] * 3999}, 'non-finite samples in channel(s) s1'),
+])
+def test_accel_malformed_is_rejected_precisely(change: dict, words: str) -> None:
+    with pytest.raises(InputError) as info:
+        arrays.decode_accel(_bad(**change))
+    assert words in str(info.value)
+
+
+def test_accel_rejects_a_string_message() -> None:
+    with pytest.raises(InputError, match='not a Float32MultiArray'):
+        arrays.decode_accel(Obj(data='x'))
+
+
+def test_accel_to_msg_validates_shape() -> None:
+    with pytest.raises(InputError, match=r'shape \(4, N >= 1\)'):
+        accel_msg(np.zeros((3, 10)), fs_hz=1e4, channel_names=NAMES, seq=0, stamp_ns=0)
+
+
+def test_spectrum_round_trip_keeps_nan_rows() -> None:
+    s = np.abs(_block(c=2, n=513))
+    s[1] = np.nan
+    m = _spectrum(s, df_hz=0.5, channel_names=('a', 'b'), window_seq=9, stamp_ns=7)
+    assert m.layout.dim[1].label == 'bin:df_hz=0.5;window_seq=9;stamp_ns=7'
+    back = arrays.decode_spectrum(m, topics.ENVELOPE)
+    assert (back.df_hz, back.window_seq, back.stamp_ns) == (0.5, 9, 7)
+    assert_allclose(back.data[0], s[0], rtol=1e-6)
+    assert np.all(np.isnan(back.data[1]))
+
+
+def test_band_and_fault_frequency_round_trip() -> None:
+    b = arrays.decode_band(as_msg(arrays.encode_band([[2500.0, 4800.0], [1000.0, 2000.0]],
+                                          channel_names=('s1', 's2'), window_seq=4,
+                                                       stamp_ns=1)))
+    assert_allclose(b.bands, [[2500.0, 4800.0], [1000.0, 2000.0]])
+    f = arrays.decode_fault_frequency(as_msg(arrays.encode_fault_frequency(
+        [[89.3, 89.44, 0.93, 1], [math.nan, math.nan, 0.0, 0]],
+        bearing_names=('front', 'rear'), window_seq=4, stamp_ns=1)))
+    d = f.as_dict()
+    assert d['front']['detected_hz'] == pytest.approx(89.3, rel=1e-6)
+    assert d['front']['level'] == 1.0
+    assert math.isnan(d['rear']['detected_hz'])
+
+
+def test_rig_round_trip_and_validation() -> None:
+    rig = {'shaft_hz': 25.0, 'sample_rate_hz': 10000.0, 'channels': list(NAMES),
+           'units': 'm/s^2', 'source': 'simulator',
+           'bearings': {'front': {'preset': '6206', 'channels': ['s1', 's2']},
+                        'rear': {'preset': '6206', 'channels': ['s3', 's4']}}}
+    info = payloads.decode_rig(Obj(data=payloads.encode_json(RigInfo.from_dict(rig).to_dict())))
+    assert info.bearings['rear']['channels'] == ('s3', 's4')
+    assert info.to_dict() == rig
+    bad = dict(rig, bearings={'front': {'preset': '6299', 'channels': ['s1']}})
+    with pytest.raises(InputError, match="unknown bearing preset '6299'"):
+        RigInfo.from_dict(bad)
+    bad = dict(rig, bearings={'front': {'preset': '6206', 'channels': ['s9']}})
+    with pytest.raises(InputError, match=r"channels \['s9'\] are not among"):
+        RigInfo.from_dict(bad)
+    with pytest.raises(InputError, match='invalid JSON'):
+        payloads.decode_rig(Obj(data='{oops'))
+    with pytest.raises(InputError, match="lacks a 'bearings'"):
+        payloads.decode_truth(Obj(data='{"model": "paper"}'))
+
+
+def test_empty_spectrum_when_every_sensor_failed() -> None:
+    """All channels rejected: the analysis gives K = 0 bins and df 0; that still travels."""
+    m = _spectrum(np.zeros((2, 0)), df_hz=0.0, channel_names=('a', 'b'),
+                             window_seq=1, stamp_ns=2)
+    back = arrays.decode_spectrum(m)
+    assert back.data.shape == (2, 0) and back.df_hz == 0.0
+    with pytest.raises(InputError, match='df_hz must be finite'):
+        arrays.encode_spectrum(np.zeros((2, 3)), df_hz=0.0, channel_names=('a', 'b'),
+                               window_seq=1, stamp_ns=2)
+
+
+def _spectrum(spectra, **kw) -> Obj:
+    return as_msg(arrays.encode_spectrum(spectra, **kw))
+
+
+def test_json_payloads_are_objects() -> None:
+    assert payloads.decode_json(Obj(data='{"a": 1}'), topics.RIG) == {'a': 1}
+    with pytest.raises(InputError, match=r'bearing/rig: JSON must be an object \(got list\)'):
+        payloads.decode_json(Obj(data='[1, 2]'), topics.RIG)
+    with pytest.raises(InputError, match='not a std_msgs/String'):
+        payloads.decode_json(object(), topics.RIG)

@@ -1,0 +1,229 @@
+"""Helpers shared by the test tiers (imported as ``support``; test/ is on sys.path).
+
+Nothing here asserts: helpers build inputs, run children and spin executors;
+the tests make the assertions.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+SHARED_DATA = (REPO / '..' / 'shared' / 'data').resolve()
+SAMPLES = REPO / 'bags'
+FS = 10000.0
+
+
+def spin_until(executor: Any, done: Callable[[], bool], timeout_s: float) -> bool:
+    """``spin_once`` until ``done()`` or the deadline; return ``done()``."""
+    deadline = time.monotonic() + timeout_s
+    while not done() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    return done()
+
+
+def spin_for(executor: Any, seconds: float) -> None:
+    """``spin_once`` for ``seconds`` (let messages in flight arrive)."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+
+
+def listen(node: Any, mtype: type, topic: str, qos: Any = None) -> list[Any]:
+    """Subscribe ``node`` to ``topic``; the list the messages are appended to."""
+    from bearing_monitor import msgs
+
+    got: list[Any] = []
+    node.create_subscription(mtype, topic, got.append, qos or msgs.accel_qos(100))
+    return got
+
+
+def run_cli(*args: str, timeout: float = 120.0, env: dict[str, str] | None = None,
+            ) -> subprocess.CompletedProcess[str]:
+    """``python -m bearing_monitor.cli ARGS`` in the repository, output captured."""
+    return subprocess.run([sys.executable, '-m', 'bearing_monitor.cli', *args],
+                          capture_output=True, text=True, timeout=timeout, cwd=REPO,
+                          env=env)
+
+
+def run_module(module: str, *args: str, timeout: float = 60.0,
+               ) -> subprocess.CompletedProcess[str]:
+    """``python -m MODULE ARGS``, output captured (a node that must exit by itself)."""
+    return subprocess.run([sys.executable, '-m', module, *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=REPO)
+
+
+class Child:
+    """A child process started with ``sys.executable``, output collected by threads.
+
+    Stopped with SIGINT and waited on with a timeout (a SIGKILLed Fast DDS
+    process leaves its shared memory behind, so kill is the last resort).
+    """
+
+    def __init__(self, *args: str, env: dict[str, str] | None = None,
+                 log: pathlib.Path | None = None) -> None:
+        env = dict(os.environ if env is None else env, PYTHONUNBUFFERED='1')
+        self.log = log
+        self.err: list[str] = []
+        self.out: list[str] = []
+        self._threads: list[threading.Thread] = []
+        if log is not None:
+            self._log = open(log, 'w')  # noqa: SIM115 - closed in stop()
+            self.proc = subprocess.Popen([sys.executable, *args], stdout=self._log,
+                                         stderr=subprocess.STDOUT, env=env, cwd=REPO)
+            return
+        self.proc = subprocess.Popen([sys.executable, *args], stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True, env=env, cwd=REPO)
+        for stream, sink in ((self.proc.stderr, self.err), (self.proc.stdout, self.out)):
+            t = threading.Thread(target=self._pump, args=(stream, sink), daemon=True)
+            t.start()
+            self._threads.append(t)
+
+    @staticmethod
+    def _pump(stream: Any, sink: list[str]) -> None:
+        for line in stream:
+            sink.append(line)
+
+    def text(self) -> str:
+        """Everything the child printed so far (stderr then stdout, or its log)."""
+        if self.log is not None:
+            return self.log.read_text()
+        return ''.join(self.err) + ''.join(self.out)
+
+    def wait_for(self, needle: str, timeout: float) -> bool:
+        """True once ``needle`` appears in the child's output (False at the deadline)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if needle in self.text():
+                return True
+            if self.proc.poll() is not None:
+                return needle in self.text()
+            time.sleep(0.05)
+        return False
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 15.0) -> int:
+        """Send ``sig`` (SIGINT), wait; the exit code (terminate/kill only past the timeout)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        try:
+            code = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.terminate()
+            try:
+                code = self.proc.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                code = self.proc.wait(timeout=5.0)
+        for t in self._threads:
+            t.join(timeout=5)
+        if self.log is not None:
+            self._log.close()
+        return code
+
+
+def node_child(module: str, *params: str, log: pathlib.Path,
+               ros_args: Sequence[str] = ()) -> Child:
+    """A node process ``-m bearing_monitor.nodes.MODULE --ros-args -p P ...``."""
+    args = ['-m', f'bearing_monitor.nodes.{module}', '--ros-args', *ros_args]
+    for p in params:
+        args += ['-p', p]
+    return Child(*args, log=log)
+
+
+# ------------------------------------------------------------------- signals
+def fault_signal(rate_hz: float, *, fs: float = FS, seconds: float = 1.0, seed: int = 0,
+                 jitter: float = 0.01, mod_hz: float = 0.0, depth: float = 0.0,
+                 resonance_hz: float = 3300.0, zeta: float = 0.03, amp: float = 3.0,
+                 noise: float = 0.4, shaft_hz: float = 25.0,
+                 shaft_amps: Sequence[float] = (1.5, 0.6)) -> np.ndarray:
+    """Bearing-fault vibration: impacts ringing a resonance, shaft harmonics, noise (m/s^2).
+
+    Impacts at ``rate_hz`` with ``jitter`` (fractional spacing noise: a strictly
+    periodic train would be pure discrete lines, which pre-whitening flattens
+    by design), amplitude-modulated by ``depth`` at ``mod_hz`` (an inner race
+    passing through the load zone), each ringing a ``resonance_hz`` mode of
+    damping ratio ``zeta``; plus shaft harmonics k = 1, 2, ... of amplitudes
+    ``shaft_amps`` and white noise.
+    """
+    rng = np.random.default_rng(seed)
+    n = int(round(seconds * fs))
+    t = np.arange(n) / fs
+    times = np.cumsum((1 + jitter * rng.standard_normal(int(seconds * rate_hz) + 2)) / rate_hz)
+    times = times[times < seconds]
+    pulses = np.zeros(n)
+    np.add.at(pulses, np.rint(times * fs).astype(int) % n,
+              1 + depth * np.cos(2 * np.pi * mod_hz * times))
+    th = np.arange(int(0.02 * fs)) / fs
+    w = 2 * np.pi * resonance_hz
+    h = np.exp(-zeta * w * th) * np.sin(w * np.sqrt(1 - zeta ** 2) * th)
+    x = amp * np.convolve(pulses, h)[:n]
+    for k, a in enumerate(shaft_amps, start=1):
+        x += a * np.sin(2 * np.pi * k * shaft_hz * t + (k - 1))
+    return x + noise * rng.standard_normal(n)
+
+
+def impulse_train(rate_hz: float, *, fs: float = FS, seconds: float = 2.0,
+                  resonance_hz: float = 3000.0, noise: float = 0.3, seed: int = 0) -> np.ndarray:
+    """:func:`fault_signal` with 0.5 % jitter and three shaft harmonics (the envelope tests')."""
+    return fault_signal(rate_hz, fs=fs, seconds=seconds, seed=seed, jitter=0.005,
+                        resonance_hz=resonance_hz, noise=noise, shaft_amps=(2.0, 1.0, 2 / 3))
+
+
+def sine_block(c: int = 4, n: int = 1000, fs: float = FS) -> np.ndarray:
+    """(C, N) sines: row k at 100 (k + 1) Hz with amplitude k + 1 (a recognisable block)."""
+    t = np.arange(n) / fs
+    return np.stack([np.sin(2 * np.pi * 100.0 * (k + 1) * t) * (k + 1) for k in range(c)])
+
+
+def ramp_blocks(n_blocks: int, n: int = 1000, *, start_seq: int = 0, fs: float = FS,
+                names: tuple[str, ...] = ('s1', 's2')) -> list[Any]:
+    """Blocks whose samples are their own index (window contents checkable exactly)."""
+    from bearing_monitor.core.stream.blocks import AccelBlock
+
+    out = []
+    for k in range(n_blocks):
+        seq = start_seq + k
+        idx = np.arange(seq * n, (seq + 1) * n, dtype=np.float64)
+        stamp = round((seq + 1) * n / fs * 1e9)  # time of the block's end
+        out.append(AccelBlock(np.stack([idx, -idx][:len(names)]), fs, names, seq, stamp))
+    return out
+
+
+def sim_blocks(n_blocks: int, *, block: int = 1000, start_ns: int = 0,
+               **config: Any) -> tuple[list[Any], dict[str, Any], Any]:
+    """``AccelBlock`` s of a simulator run, its rig dict and the simulator."""
+    from bearing_monitor.core.physics.simulator import Simulator, SimulatorConfig
+    from bearing_monitor.core.stream.blocks import AccelBlock
+
+    sim = Simulator(SimulatorConfig(**config))
+    fs = sim.sample_rate_hz
+    blocks = [AccelBlock(sim.generate(block), fs, sim.channel_names, k,
+                         start_ns + round(((k + 1) * block - 1) * 1e9 / fs))
+              for k in range(n_blocks)]
+    rig = {'shaft_hz': sim.config.shaft_speed_hz, 'sample_rate_hz': fs,
+           'channels': list(sim.channel_names), 'units': 'm/s^2', 'source': 'test',
+           'bearings': {b: {'preset': sim.config.bearing, 'channels': list(c)}
+                        for b, c in sim.channel_bearings.items()}}
+    return blocks, rig, sim
+
+
+def status_values(status: Any) -> dict[str, str]:
+    """The key/values of a ``DiagnosticStatus``."""
+    return {kv.key: kv.value for kv in status.values}
+
+
+def level_name(status: Any) -> str:
+    """'OK' .. 'STALE' of a ``DiagnosticStatus``."""
+    from bearing_monitor.core.vocabulary import Level
+
+    return Level(int.from_bytes(bytes(status.level), 'little')).name

@@ -1,0 +1,207 @@
+"""Node and tuning behaviour that needs a process of its own: start-up errors, signals,
+heap, gc freeze, the kernel's view of the wake-up latency request."""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import signal
+import struct
+import subprocess
+import sys
+import time
+
+import pytest
+from support import REPO, run_cli, run_module
+
+from bearing_monitor.nodes.tuning import CPU_LATENCY_DEVICE
+
+
+def _run_node(module: str, *ros_args: str) -> subprocess.CompletedProcess[str]:
+    return run_module(f'bearing_monitor.nodes.{module}', '--ros-args', *ros_args)
+
+
+_CLEARANCE = 'simulator_node:\n  ros__parameters:\n    radial_clearance_m: -1.0e-6\n'
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize('module, args, files, line', [
+    ('simulator_node', ['-p', 'shaft_speed_hz:=-1'], {},
+     'simulator_node: shaft_speed_hz must be a finite number in (0, 1000] (got -1.0)'),
+    ('simulator_node', ['-p', 'shaft_speed_hz:=.nan'], {},
+     'simulator_node: shaft_speed_hz must be a finite number in (0, 1000] (got nan)'),
+    ('simulator_node', ['-p', 'shaft_speed_hz:=fast'], {},
+     "simulator_node: shaft_speed_hz must be a finite number in (0, 1000] (got 'fast')"),
+    ('simulator_node', ['--params-file', '{clearance}'], {'clearance': _CLEARANCE},
+     'simulator_node: radial_clearance_m must be a finite number in [0, 0.001] (got -1e-06)'),
+    ('simulator_node', ['--params-file', '{broken}'], {'broken': 'a: [1, 2\n'},
+     "simulator_node: params file '{broken}' is not valid YAML (line 2): expected ',' "
+     "or ']', but got '<stream end>'"),
+    ('simulator_node', ['--params-file', '{missing}'], {},
+     "simulator_node: params file '{missing}' cannot be read: No such file or directory"),
+    ('envelope_node', ['-p', 'overlap:=1.5'], {},
+     'envelope_node: overlap must be a finite number in [0, 0.95] (got 1.5)'),
+    ('envelope_node', ['-p', 'window_s:=0.2'], {},
+     'envelope_node: window_s must be a finite number in [0.5, 60] (got 0.2)'),
+    ('diagnosis_node', ['-p', 'declare_windows:=0'], {},
+     'diagnosis_node: declare_windows must be an integer in [1, 100] (got 0)'),
+    ('diagnosis_node', ['-p', 'min_lines:=5'], {},
+     'diagnosis_node: min_lines must not exceed harmonics (got 5 > 3)'),
+    ('monitor', ['--params-file', '{broken}'], {'broken': 'simulator_node: [\n'},
+     "monitor: params file '{broken}' is not valid YAML (line 2): expected the node "
+     "content, but found '<stream end>'"),
+])
+def test_bad_start_parameters_exit_2_with_one_line(ros_domain: int, tmp_path, module: str,
+                                                   args: list[str], files: dict[str, str],
+                                                   line: str) -> None:
+    paths = {name: str(tmp_path / f'{name}.yaml') for name in ('clearance', 'broken', 'missing')}
+    for name, text in files.items():
+        pathlib.Path(paths[name]).write_text(text)
+    out = _run_node(module, *(a.format_map(paths) for a in args))
+    assert out.returncode == 2, out.stderr[-3000:]
+    assert out.stderr.strip().splitlines() == [line.format_map(paths)]
+
+
+@pytest.mark.timeout(120)
+def test_sigterm_stops_the_simulator_cleanly(ros_domain: int, tmp_path) -> None:
+    # Fast small blocks: the timer is often publishing when SIGTERM shuts the context down.
+    for k in range(4):
+        log = tmp_path / f'sim{k}.log'
+        with open(log, 'w') as f:
+            proc = subprocess.Popen([sys.executable, '-m', 'bearing_monitor.nodes.simulator_node',
+                                     '--ros-args', '-p', 'speedup:=10.0', '-p',
+                                     'block_samples:=100'], stdout=f, stderr=subprocess.STDOUT,
+                                    cwd=REPO)
+        try:
+            deadline = time.monotonic() + 30.0
+            while 'streaming 4 channels' not in log.read_text() and time.monotonic() < deadline:
+                assert proc.poll() is None, log.read_text()
+                time.sleep(0.1)
+            time.sleep(0.5 + 0.3 * k)
+            proc.send_signal(signal.SIGTERM)
+            rc = proc.wait(timeout=15)
+        finally:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                proc.wait(timeout=15)
+        text = log.read_text()
+        assert rc == 0, text[-3000:]
+        assert 'Traceback' not in text and 'RCLError' not in text
+
+
+def test_demo_rejects_a_seed_out_of_range(ros_domain: int) -> None:
+    for seed in ('-1', '99999999999'):
+        out = run_cli('demo', '--seed', seed, '--json', timeout=60)
+        assert out.returncode == 2, out.stderr[-3000:]
+        assert out.stderr.strip().splitlines() == [
+            f'bearing-monitor demo: --seed must be in [0, 2147483647] (got {seed})']
+        assert out.stdout == ''
+
+
+_FAULTS_SCRIPT = r'''
+import resource, sys
+import numpy as np
+from bearing_monitor.core.diagnosis.analysis import analyze_window
+if sys.argv[1] == "keep":
+    from bearing_monitor.nodes.tuning import keep_heap
+    assert keep_heap()
+x = np.random.default_rng(0).standard_normal((4, 10000))
+for _ in range(3):
+    analyze_window(x, fs_hz=10000.0, channel_names=["a", "b", "c", "d"])
+r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(10):
+    analyze_window(x, fs_hz=10000.0, channel_names=["a", "b", "c", "d"])
+print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0)
+'''
+
+
+@pytest.mark.timeout(120)
+def test_keep_heap_stops_the_page_faults_of_each_window():
+    """Nodes call keep_heap() at start: repeated windows then reuse the heap's pages."""
+    faults = {}
+    for mode in ('default', 'keep'):
+        out = subprocess.run([sys.executable, '-c', _FAULTS_SCRIPT, mode], capture_output=True,
+                             text=True, timeout=100, check=True)
+        faults[mode] = int(out.stdout.split()[-1])
+    # glibc maps and unmaps the window's arrays: hundreds of faults per window
+    assert faults['default'] > 1000, faults
+    assert faults['keep'] < faults['default'] / 10, faults
+
+
+_GC_SCRIPT = r'''
+import gc, sys, time
+import rclpy
+from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+from bearing_monitor.nodes.envelope_node import EnvelopeNode
+from bearing_monitor.nodes.tuning import freeze_startup_objects
+rclpy.init()
+nodes = [EnvelopeNode(), DiagnosisNode()]
+before = len(gc.get_objects())
+frozen = freeze_startup_objects()
+print(before, frozen, len(gc.get_objects()))
+for n in nodes:
+    n.destroy_node()
+rclpy.try_shutdown()
+'''
+
+
+@pytest.mark.timeout(120)
+def test_node_start_up_objects_are_frozen_out_of_full_collections(ros_domain):
+    """spin_nodes() and demo call freeze_startup_objects() once the nodes exist:
+    the tens of thousands of import-time objects leave the collector's full passes."""
+    out = subprocess.run([sys.executable, '-c', _GC_SCRIPT], capture_output=True, text=True,
+                         timeout=100, check=True)
+    before, frozen, after = map(int, out.stdout.split())
+    assert before > 30_000  # rclpy + numpy + scipy + the nodes
+    assert frozen >= before * 0.9
+    assert after < 2_000
+
+
+
+
+_WAKE_SCRIPT = r'''
+import sys, time
+from bearing_monitor.nodes.tuning import PROCESS_WAKE_REQUEST
+print(repr(PROCESS_WAKE_REQUEST.hold(7)), flush=True)
+sys.stdin.readline()
+'''
+
+
+@pytest.mark.timeout(60)
+def test_the_kernel_sees_the_wake_latency_request_while_the_process_lives() -> None:
+    """On the real device: held while the process runs, gone when it exits (or refused
+    with the device named, where this user may not write it)."""
+    def current() -> int:
+        with open(CPU_LATENCY_DEVICE, 'rb') as f:
+            return struct.unpack('=i', f.read(4))[0]
+
+    readable = os.access(CPU_LATENCY_DEVICE, os.R_OK)
+    before = current() if readable else None
+    if before is not None and before <= 7:
+        pytest.fail(f'another process holds a PM QoS request of {before} us (a benchmark?): '
+                    f'this test cannot see its own 7 us request under it; stop that process')
+    proc = subprocess.Popen([sys.executable, '-c', _WAKE_SCRIPT], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        answer = proc.stdout.readline().strip()
+        if os.access(CPU_LATENCY_DEVICE, os.R_OK | os.W_OK):
+            assert answer == "''"
+            assert current() == 7
+        else:
+            assert answer.startswith(repr(CPU_LATENCY_DEVICE + ':')[:-1]), answer
+    finally:
+        proc.communicate('\n', timeout=30)
+    if readable:
+        assert current() == before  # the request ended with the process
+
+
+@pytest.mark.timeout(60)
+def test_console_process_exit_codes(shared_data: pathlib.Path) -> None:
+    record = str(shared_data / 'cwru' / '3007.mat')
+    ok = run_cli('analyze', record, '--rpm', '1750', '--json', timeout=50)
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads(ok.stdout)['fault'] == 'ball'
+    bad = run_cli('analyze', record, '--json', timeout=50)
+    assert bad.returncode == 2 and bad.stdout == ''
+    assert bad.stderr.strip().count('\n') == 0 and '--rpm' in bad.stderr
