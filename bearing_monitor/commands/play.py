@@ -6,7 +6,10 @@ publisher with the reliability and durability of the first offered QoS
 profile recorded for it (so ``/bearing/rig`` is again transient local and
 reaches late subscribers). ``--clock`` publishes ``/clock`` (bag time) at
 ``--clock-hz`` and before each message, for nodes run with
-``use_sim_time:=true``.
+``use_sim_time:=true``. ``--namespace NS`` publishes the bag's rig topics
+under ``NS`` (a bag recorded from ``/rig1`` replayed as ``/rig2``:
+``/rig1/bearing/accel`` goes out on ``/rig2/bearing/accel``); ``/diagnostics``
+and other global topics keep their names.
 """
 
 from __future__ import annotations
@@ -18,8 +21,9 @@ import time
 from typing import Any
 
 from bearing_monitor.bag.reader import Bag, TopicInfo, open_bag, repair_hint
+from bearing_monitor.commands.options import add_namespace_option, namespace_of
 from bearing_monitor.errors import ConfigError, InputError
-from bearing_monitor.wire.topics import CLOCK
+from bearing_monitor.wire.topics import CLOCK, in_namespace, split_namespace
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,6 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='before playing, wait (up to 60 s) until N subscriptions in '
                              'all are matched to the played topics, e.g. 3 for the envelope '
                              'node (accel, rig) and the diagnosis node (rig)')
+    add_namespace_option(parser, "publish the bag's rig topics under this namespace "
+                                 '(default: as recorded)')
 
 
 #: Accepted --rate: a 4 s bag at the lowest rate still plays in about an hour.
@@ -88,11 +94,34 @@ def _open(args: argparse.Namespace) -> tuple[Bag, dict[str, TopicInfo]]:
     return bag, topics
 
 
+def published_names(topics: dict[str, TopicInfo], namespace: str | None) -> dict[str, str]:
+    """Bag topic -> the name it is published on (``namespace`` moves the rig topics).
+
+    Raises
+    ------
+    InputError
+        ``namespace`` given for a bag holding the topics of several rigs (they
+        would merge into one).
+    """
+    if namespace is None:
+        return {name: name for name in topics}
+    rigs = sorted({found[0] for found in map(split_namespace, topics) if found})
+    if len(rigs) > 1:
+        msg = (f'--namespace {namespace}: the bag holds the topics of {len(rigs)} rigs '
+               f'({", ".join(rigs)}), which would merge into one; choose one with --topics')
+        raise InputError(msg)
+    out = {}
+    for name in topics:
+        found = split_namespace(name)
+        out[name] = in_namespace(found[1], namespace) if found else name
+    return out
+
+
 class _Player:
     """A node with one publisher per played topic (and /clock), publishing on schedule."""
 
     def __init__(self, node: Any, topics: dict[str, TopicInfo], args: argparse.Namespace,
-                 stop: dict[str, bool]) -> None:
+                 stop: dict[str, bool], names: dict[str, str]) -> None:
         from bearing_monitor import msgs
 
         self.args, self.stop, self.sent = args, stop, 0
@@ -105,7 +134,7 @@ class _Player:
                 print(f'play: {name}: {exc}; skipped', file=sys.stderr)
                 continue
             self.publishers[name] = node.create_publisher(
-                cls, name, msgs.qos_from_profile(info.qos_profiles[0] if info.qos_profiles
+                cls, names[name], msgs.qos_from_profile(info.qos_profiles[0] if info.qos_profiles
                                                  else None))
         self.clock_pub = None
         if args.clock:
@@ -177,6 +206,7 @@ def run(args: argparse.Namespace) -> int:
     """Play the bag (once, or until SIGINT with --loop); returns 0."""
     _check(args)
     bag, topics = _open(args)
+    names = published_names(topics, namespace_of(args))
     # Times are relative to the bag's start (as ros2 bag play does), also when
     # only some topics are played.
     first = bag.time_range_ns[0] if bag.time_range_ns is not None else 0
@@ -190,7 +220,7 @@ def run(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('bearing_monitor_player')
-    player = _Player(node, topics, args, stop)
+    player = _Player(node, topics, args, stop, names)
     try:
         player.wait()
         while not stop['flag']:

@@ -28,27 +28,29 @@ import sys
 import time
 from typing import Any
 
+from bearing_monitor.commands.options import add_namespace_option, namespace_of
 from bearing_monitor.errors import ConfigError, InputError
+from bearing_monitor.wire.topics import DIAGNOSTICS, NODE_SET_TOPICS, in_namespace
 
-#: Topics recorded when --topics is not given: the node set's topic contract.
-DEFAULT_TOPICS = (
-    '/bearing/accel', '/bearing/rig', '/bearing/truth', '/bearing/spectrum',
-    '/bearing/envelope_spectrum', '/bearing/band', '/bearing/window_status',
-    '/bearing/fault_frequency', '/diagnostics',
-)
+#: Topics recorded when --topics is not given: the node set's topic contract (the rig's
+#: relative topics, placed in --namespace) and /diagnostics.
+DEFAULT_TOPICS = (*NODE_SET_TOPICS, DIAGNOSTICS)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``bearing-monitor record``."""
     parser.add_argument('out', metavar='OUT', help='bag folder to create (must not exist)')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC',
-                        help=f'topics to record (default: {" ".join(DEFAULT_TOPICS)})')
+                        help='topics to record; a relative name is in --namespace (default: '
+                             f'{" ".join(DEFAULT_TOPICS)})')
     parser.add_argument('--duration', type=float, metavar='S',
                         help='stop after S seconds (default: until SIGINT/SIGTERM)')
     parser.add_argument('--split-duration', type=float, metavar='S',
                         help='start a new .mcap file every S seconds of recording')
     parser.add_argument('--compression', choices=('zstd', 'none'), default='zstd',
                         help='chunk compression (default zstd)')
+    add_namespace_option(parser, "the rig namespace whose topics are recorded (/rig1: "
+                                 "/rig1/bearing/accel ...; default: the root)")
     parser.add_argument('--flush-interval', type=float, default=0.5, metavar='S',
                         help='close a chunk and flush to disk every S seconds (default 0.5)')
 
@@ -190,11 +192,12 @@ def run(args: argparse.Namespace) -> int:
             flag = name.replace('_', '-')
             msg = f'--{flag} must be a finite number of seconds > 0 (got {value})'
             raise ConfigError(msg)
-    topics = tuple(args.topics or DEFAULT_TOPICS)
-    bad = [t for t in topics if not t.startswith('/')]
-    if bad:
-        msg = f'--topics must be absolute topic names starting with "/" (got {bad})'
-        raise ConfigError(msg)
+    namespace = namespace_of(args) or '/'
+    try:
+        topics = tuple(dict.fromkeys(in_namespace(t, namespace)
+                                     for t in args.topics or DEFAULT_TOPICS))
+    except InputError as exc:
+        raise ConfigError(f'--topics: {exc}') from None
 
     import rclpy
     from rclpy.exceptions import InvalidTopicNameException

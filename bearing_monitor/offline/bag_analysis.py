@@ -98,9 +98,9 @@ def _verdict(result: StreamResult, info: RigInfo) -> dict[str, Any]:
         verdict.update(fault=UNKNOWN, sensor_status='too_short', reason=(
             f'only {windows} window(s): the nodes declare a fault after {needed} '
             'consecutive windows'))
-    elif dec.fault == NONE and last['fault'] == UNKNOWN:
-        # the last window could not be assessed: no finding, whatever came before
-        verdict.update(fault=UNKNOWN, reason=last['reason'])
+    elif dec.fault == UNKNOWN:
+        # nothing declared and the last window could not be assessed
+        verdict['reason'] = last.get('reason', dec.message)
     out: dict[str, Any] = json_ready(verdict)
     return out
 

@@ -14,7 +14,7 @@ from bearing_monitor.core.diagnosis.attribution import (
     BearingWindow,
     diagnose_bearings,
 )
-from bearing_monitor.core.diagnosis.diagnose import DiagnosisConfig
+from bearing_monitor.core.diagnosis.diagnose import DiagnosisConfig, not_assessed
 from bearing_monitor.core.stream.blocks import BearingSpec, RigInfo
 from bearing_monitor.core.stream.hysteresis import (
     BearingDecision,
@@ -155,7 +155,42 @@ def diagnose_rig_window(analysis: WindowAnalysis, rig: RigInfo, *,
         config = dataclasses.replace(config, raw_spectrum=True)
     bearings = {name: BearingChannels(rig.geometry(name), tuple(spec['channels']))
                 for name, spec in rig.bearings.items()}
+    disagree = rig_stream_mismatch(analysis, rig)
+    if disagree:
+        # Attribution weighs every bearing's sensors against the others': with one
+        # bearing's channels missing or the rates wrong, no bearing's call can be trusted.
+        return {name: BearingWindow(not_assessed(f_r, disagree.get(name) or (
+                    f'rig and stream disagree on another bearing: {next(iter(disagree.values()))}'
+                )), rig.geometry(name).frequencies(f_r).as_dict())
+                for name in rig.bearings}
     return diagnose_bearings(analysis, bearings, shaft_hz=f_r, config=config)
+
+
+#: Largest relative difference between the rig's and the stream's sample rate.
+RATE_TOLERANCE = 1e-3
+
+
+def rig_stream_mismatch(analysis: WindowAnalysis, rig: RigInfo) -> dict[str, str]:
+    """Where the rig and the window's stream disagree: bearing -> why ({} when they agree).
+
+    Checked every window: each bearing's channels are in the stream, and the
+    stream's sample rate is the rig's (within :data:`RATE_TOLERANCE`). Each
+    reason names both values.
+    """
+    names = [ch.name for ch in analysis.channels]
+    out: dict[str, str] = {}
+    rates = sorted({ch.fs_hz for ch in analysis.channels})
+    if rig.sample_rate_hz and rates and any(
+            abs(r - rig.sample_rate_hz) > RATE_TOLERANCE * rig.sample_rate_hz for r in rates):
+        why = (f'the rig says {rig.sample_rate_hz:g} Hz, the stream is at '
+               f'{", ".join(f"{r:g}" for r in rates)} Hz')
+        return dict.fromkeys(rig.bearings, why)
+    for name, spec in rig.bearings.items():
+        missing = [c for c in spec['channels'] if c not in names]
+        if missing:
+            out[name] = (f'the rig names channel(s) {", ".join(missing)} for bearing {name}, '
+                         f'the stream has {", ".join(names) or "none"}')
+    return out
 
 
 @dataclass(frozen=True)
@@ -213,6 +248,9 @@ class DiagnosisStage:
         self.fallback_shaft_hz: float | None = settings.shaft_speed_hz
         self._last_window: dict[str, float] = {}
         self._started = now
+        #: The last rig/stream disagreement ('' none yet) and when it was seen, s.
+        self.mismatch = ''
+        self._mismatch_at = -math.inf
 
     @property
     def rig(self) -> RigInfo:
@@ -243,6 +281,9 @@ class DiagnosisStage:
     def diagnose(self, analysis: WindowAnalysis, *, window_seq: int, stamp_ns: int,
                  now: float) -> DiagnosedWindow:
         """Diagnose one analysed window at time ``now`` (s, monotonic)."""
+        disagree = rig_stream_mismatch(analysis, self.rig)
+        if disagree:
+            self.mismatch, self._mismatch_at = next(iter(disagree.values())), now
         results = diagnose_rig_window(analysis, self.rig, config=self.diagnosis,
                                       shaft_hz=self.fallback_shaft_hz)
         rows, decisions = [], {}
@@ -288,14 +329,20 @@ class DiagnosisStage:
             'latency_ms': self.latency_ms, 'rig_source': self.rig.source,
             'data_timeout_s': self.settings.data_timeout_s}
         values.update(self.errors.values())
-        recent_gap = now - self.join.last_incomplete_at < self.settings.warn_hold_s
-        level = Level.WARN if self.errors.recent(now) or recent_gap else Level.OK
+        hold = self.settings.warn_hold_s
+        recent_gap = now - self.join.last_incomplete_at < hold
+        recent_mismatch = now - self._mismatch_at < hold
+        level = Level.WARN if self.errors.recent(now) or recent_gap or recent_mismatch \
+            else Level.OK
         if self.errors.total:
             text = f'{self.errors.total} malformed messages'
         else:
             text = f'{self.windows} windows diagnosed'
         if recent_gap:
             text += f'; {self.join.incomplete} incomplete windows'
+        if recent_mismatch:
+            text += f'; rig and stream disagree: {self.mismatch}'
+        values['rig_stream_mismatch'] = self.mismatch
         out.append(StatusReport('input', self.settings.hardware_id or 'rig', level, text,
                                 values))
         return out

@@ -101,6 +101,9 @@ class EnvelopeStage:
         self.last_analysis_error = ''
         self._failed_at = -math.inf
         self._loss_at = -math.inf
+        #: NaN/Inf samples received (cut out of the analysis) and when the last came, s.
+        self.invalid_samples = 0
+        self._invalid_at = -math.inf
         self._restart_at = -math.inf
         self._last_block: float | None = None
 
@@ -123,11 +126,15 @@ class EnvelopeStage:
         """Add one block received at ``now`` (s, monotonic); the windows it completes."""
         self._last_block = now
         c = self.counters
-        before = (c.lost_blocks, c.out_of_order_blocks, c.restarts)
+        before = (c.lost_blocks, c.out_of_order_blocks, c.duplicate_blocks, c.restarts)
+        bad = block.invalid_samples
+        if bad:
+            self.invalid_samples += bad
+            self._invalid_at = now
         windows = self.buffer.push(block)
-        if (c.lost_blocks, c.out_of_order_blocks) != before[:2]:
+        if (c.lost_blocks, c.out_of_order_blocks, c.duplicate_blocks) != before[:3]:
             self._loss_at = now
-        if c.restarts != before[2]:
+        if c.restarts != before[3]:
             self._restart_at = now
         out = []
         for window in windows:
@@ -163,8 +170,13 @@ class EnvelopeStage:
             text = f'stream restarted ({c.restarts} so far): {c.last_restart}'
         elif self.errors.recent(now) or now - self._loss_at < hold:
             level = Level.WARN
-            text = (f'{self.errors.total} malformed messages, {c.lost_blocks} lost and '
-                    f'{c.out_of_order_blocks} out-of-order blocks')
+            text = (f'{self.errors.total} malformed messages, {c.lost_blocks} lost, '
+                    f'{c.out_of_order_blocks} out-of-order and {c.duplicate_blocks} duplicate '
+                    'blocks')
+        elif now - self._invalid_at < hold:
+            level = Level.WARN
+            text = (f'{self.invalid_samples} invalid (NaN/Inf) samples received, cut out of '
+                    'the analysis')
         elif self._last_block is None or now - self._last_block > self.settings.data_timeout_s:
             pubs = '' if publishers is None else f', {publishers} publisher(s)'
             since = ('received' if self._last_block is None
@@ -176,6 +188,7 @@ class EnvelopeStage:
             'blocks': c.blocks, 'windows': c.windows, 'lost_blocks': c.lost_blocks,
             'out_of_order_blocks': c.out_of_order_blocks,
             'duplicate_blocks': c.duplicate_blocks, 'restarts': c.restarts,
+            'invalid_samples': self.invalid_samples,
             'last_restart': c.last_restart,
             'analysis_ms': self.analysis_ms, 'analysis_errors': self.analysis_errors,
             'window_s': self.stream.window_s, 'overlap': self.stream.overlap,

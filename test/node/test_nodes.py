@@ -256,10 +256,10 @@ def test_malformed_messages_are_counted_reported_and_survived(ros) -> None:
                                          channel_names=('s1', 's2', 's3', 's4'), seq=0,
                                          stamp_ns=0)
         wrong_length.data = [0.0] * 10
-        # 3. NaN samples
+        # 3. a negative sample rate
         nan = msgs.accel_to_msg(np.zeros((4, 1000)), fs_hz=1e4,
                                 channel_names=('s1', 's2', 's3', 's4'), seq=0, stamp_ns=0)
-        nan.data[5] = math.nan
+        nan.layout.dim[1].label = 'sample:fs_hz=-1e4;seq=0;stamp_ns=0'
         # 4. absurd sample count
         absurd = msgs.accel_to_msg(np.zeros((4, 10)), fs_hz=1e4,
                                    channel_names=('s1', 's2', 's3', 's4'), seq=0, stamp_ns=0)

@@ -106,8 +106,8 @@ def test_tracker_config_rejects(kwargs: dict, words: str) -> None:
 
 
 def test_block_validation() -> None:
-    with pytest.raises(InputError, match=r'non-finite samples in channel\(s\) s2'):
-        AccelBlock(np.array([[0.0, 1.0], [np.inf, 0.0]]), FS, NAMES, 0, 0)
+    assert AccelBlock(np.array([[0.0, 1.0], [np.inf, np.nan]]), FS, NAMES, 0, 0
+                      ).invalid_samples == 2
     with pytest.raises(InputError, match='seq must be an integer >= 0'):
         AccelBlock(np.zeros((2, 4)), FS, NAMES, -1, 0)
     with pytest.raises(InputError, match='exceeds the limit'):

@@ -86,12 +86,17 @@ def _bad(**change) -> Obj:
     ({'label1': 'sample:fs_hz=1e4;seq=x;stamp_ns=5'}, 'seq is not an integer'),
     ({'data': [0.0] * 3999}, 'data has 3999'),
     ({'size1': 2**31}, 'absurd array size 4 x 2147483648'),
-    ({'data': [float('nan')] + [0.0] * 3999}, 'non-finite samples in channel(s) s1'),
 ])
 def test_accel_malformed_is_rejected_precisely(change: dict, words: str) -> None:
     with pytest.raises(InputError) as info:
         arrays.decode_accel(_bad(**change))
     assert words in str(info.value)
+
+
+def test_accel_nan_samples_are_data_not_a_malformed_message() -> None:
+    """A sensor dropout's NaN/Inf travel with the block (the analysis cuts them out)."""
+    block = arrays.decode_accel(_bad(data=[float('nan'), float('inf')] + [0.0] * 3998))
+    assert block.invalid_samples == 2 and np.isnan(block.data[0, 0])
 
 
 def test_accel_rejects_a_string_message() -> None:

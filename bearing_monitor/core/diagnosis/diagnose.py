@@ -28,7 +28,7 @@ from bearing_monitor.core.vocabulary import FAULT_KINDS, NONE, UNKNOWN
 from bearing_monitor.errors import ConfigError
 
 __all__ = ['ChannelVerdict', 'Diagnosis', 'DiagnosisConfig', 'EvidenceLine', 'Severity',
-           'diagnose']
+           'diagnose', 'not_assessed']
 
 
 @dataclass(frozen=True)
@@ -359,6 +359,17 @@ def _severity(channels: tuple[ChannelAnalysis, ...]) -> Severity:
     worst = max(valid, key=lambda c: np.nan_to_num(c.velocity_rms_mm_s, nan=-1.0))
     return {'velocity_rms_mm_s': float(worst.velocity_rms_mm_s), 'iso_zone': worst.iso_zone,
             'channel': worst.name}
+
+
+def not_assessed(shaft_hz: float, reason: str, sensor_status: str = 'ok') -> Diagnosis:
+    """The ``'unknown'`` answer for a bearing that could not be assessed at all.
+
+    Used where the window never reached :func:`diagnose` (the rig and the
+    stream disagree, say): no channel verdicts, no evidence, the ``reason``.
+    """
+    severity: Severity = {'velocity_rms_mm_s': float('nan'), 'iso_zone': '', 'channel': None}
+    return Diagnosis(UNKNOWN, None, 0.0, float(shaft_hz), (0.0, 0.0), severity, sensor_status,
+                     (), {}, reason=reason)
 
 
 def diagnose(analysis: WindowAnalysis, *, bearing: BearingGeometry, shaft_hz: float,

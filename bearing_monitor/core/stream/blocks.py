@@ -125,11 +125,16 @@ class AccelBlock:
     stamp_ns : int
         Time of the block's last sample on the publisher's clock, ns.
 
+    NaN/Inf samples (a sensor dropout) are data: they travel with the block
+    and the window analysis cuts them out (up to ``max_invalid_fraction`` of a
+    channel, see :func:`~bearing_monitor.core.dsp.sensor.excise_invalid`) or
+    rejects the channel; :attr:`invalid_samples` counts them.
+
     Raises
     ------
     InputError
-        Wrong shape, a size above :data:`MAX_BLOCK_VALUES`, non-finite
-        samples, a non-positive sample rate or sequence number, bad names.
+        Wrong shape, a size above :data:`MAX_BLOCK_VALUES`, a non-positive
+        sample rate or sequence number, bad names.
     """
 
     data: npt.NDArray[np.float64]
@@ -150,10 +155,6 @@ class AccelBlock:
             msg = f'block of {data.size} values exceeds the limit {MAX_BLOCK_VALUES}'
             raise InputError(msg)
         data = np.ascontiguousarray(data, dtype=np.float64)
-        if not np.all(np.isfinite(data)):
-            bad = [names[i] for i in range(len(names)) if not np.all(np.isfinite(data[i]))]
-            msg = f'block seq {self.seq}: non-finite samples in channel(s) {", ".join(bad)}'
-            raise InputError(msg)
         object.__setattr__(self, 'data', data)
         fs = self.fs_hz
         if not isinstance(fs, (int, float)) or not math.isfinite(fs) \
@@ -172,6 +173,11 @@ class AccelBlock:
     def n_samples(self) -> int:
         """Number of samples per channel N."""
         return int(self.data.shape[1])
+
+    @property
+    def invalid_samples(self) -> int:
+        """Number of NaN/Inf samples over all channels."""
+        return int(self.data.size - np.count_nonzero(np.isfinite(self.data)))
 
 
 @dataclass(frozen=True)

@@ -63,7 +63,9 @@ class BearingDecision:
     level : Level
         OK, WARN or ERROR (STALE is decided by the node, from time).
     fault : str
-        Declared fault (``'none'`` until it persisted ``declare_windows``).
+        Declared fault (``'none'`` until it persisted ``declare_windows``;
+        ``'unknown'`` while nothing is declared and the window could not be
+        assessed).
     frequency_hz, expected_hz : float or None
         Found and kinematically expected frequency of the declared fault, Hz.
     confidence : float
@@ -229,7 +231,10 @@ class HysteresisTracker:
         # fault not yet declared is no confidence in 'none'.
         confidence = (t.confidence if t.declared != NONE
                       else conf if diagnosis.fault == NONE else 0.0)
-        return BearingDecision(bearing=bearing, level=level, fault=t.declared,
+        # three outcomes: a declared fault stands; otherwise a window that assessed
+        # nothing is 'unknown', not 'none'
+        fault = UNKNOWN if shows == UNKNOWN and t.declared == NONE else t.declared
+        return BearingDecision(bearing=bearing, level=level, fault=fault,
                                frequency_hz=t.frequency_hz, expected_hz=exp_hz,
                                confidence=confidence, candidate=shows, streak=t.streak,
                                iso_zone=zone, velocity_rms_mm_s=vel, band_hz=(lo, hi),
