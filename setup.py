@@ -13,7 +13,10 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
-        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml') + glob('config/*.json'))),
+        (f'share/{PACKAGE}/launch', sorted(glob('launch/*.launch.xml'))),
+        (f'share/{PACKAGE}/rosdep', ['rosdep/bearing_monitor.yaml']),
+        (f'share/{PACKAGE}', ['LICENSE']),
     ],
     install_requires=['setuptools', 'numpy', 'scipy'],
     zip_safe=True,
@@ -30,6 +33,7 @@ setup(
             'envelope_node = bearing_monitor.nodes.envelope_node:main',
             'diagnosis_node = bearing_monitor.nodes.diagnosis_node:main',
             'monitor = bearing_monitor.nodes.monitor:main',
+            'imu_adapter = bearing_monitor.nodes.imu_adapter:main',
         ],
     },
 )

@@ -58,10 +58,24 @@ def default_depth(fs_hz: float, block_samples: int, *, seconds: float = 1.0) -> 
     return max(10, math.ceil(seconds * fs_hz / max(1, block_samples)))
 
 
-def accel_qos(depth: int = 10) -> QoSProfile:
-    """RELIABLE, KEEP_LAST ``depth``, VOLATILE: the sensor-block streams."""
-    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+#: ``input_reliability`` values -> the policy.
+RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+               'best_effort': ReliabilityPolicy.BEST_EFFORT}
+
+
+def accel_qos(depth: int = 10, reliability: str = 'reliable') -> QoSProfile:
+    """``reliability`` (default RELIABLE), KEEP_LAST ``depth``, VOLATILE: the block streams.
+
+    A best-effort subscription also matches reliable publishers (and a
+    reliable one matches only reliable publishers).
+    """
+    return QoSProfile(reliability=RELIABILITY[reliability], history=HistoryPolicy.KEEP_LAST,
                       depth=int(depth), durability=DurabilityPolicy.VOLATILE)
+
+
+def sensor_qos(depth: int = 10) -> QoSProfile:
+    """BEST_EFFORT, KEEP_LAST ``depth``, VOLATILE: matches any publisher (speed topics)."""
+    return accel_qos(depth, 'best_effort')
 
 
 def latched_qos() -> QoSProfile:

@@ -10,6 +10,11 @@ description arrives); the logic is
 ``bearing/fault_frequency`` once per window and ``/diagnostics`` every
 ``diagnostics_period_s`` (steady clock): one status per bearing, STALE when no
 window arrived for ``data_timeout_s``, and the input status.
+
+With ``speed_source`` ``float64`` or ``joint_state`` it also subscribes to
+``speed_topic`` (best effort, so any publisher matches) and diagnoses each
+window at the shaft speed measured while it was recorded
+(:mod:`bearing_monitor.stages.speed`).
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ from bearing_monitor.stages.status import StatusReport, default_hardware_id
 from bearing_monitor.wire import topics
 from bearing_monitor.wire.arrays import decode_band, decode_spectrum
 from bearing_monitor.wire.payloads import decode_json, decode_rig
+from bearing_monitor.wire.speed import decode_float64_speed, decode_joint_speed
 
 #: (message type, topic, part name) of the four per-window inputs.
 _PARTS = ((Float32MultiArray, topics.SPECTRUM, 'spectrum'),
@@ -69,8 +75,31 @@ class DiagnosisNode(Node):
                                  guarded(self, self.stage.errors, topics.RIG,
                                          lambda m: self.stage.set_rig(decode_rig(m))),
                                  msgs.latched_qos())
+        self._subscribe_speed(settings)
         self.create_timer(settings.diagnostics_period_s, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _subscribe_speed(self, settings: DiagnosisSettings) -> None:
+        """The speed topic's subscription (none for ``speed_source`` ``rig``)."""
+        topic, joint = settings.speed_topic, settings.speed_joint
+        if settings.speed_source == 'float64':
+            from std_msgs.msg import Float64
+
+            def on_speed(m: Any) -> None:
+                self.stage.set_speed(decode_float64_speed(m, topic), time.monotonic())
+
+            mtype: Any = Float64
+        elif settings.speed_source == 'joint_state':
+            from sensor_msgs.msg import JointState
+
+            def on_speed(m: Any) -> None:
+                self.stage.set_speed(decode_joint_speed(m, joint, topic), time.monotonic())
+
+            mtype = JointState
+        else:
+            return
+        self.create_subscription(mtype, topic, guarded(self, self.stage.errors, topic,
+                                                       on_speed), msgs.sensor_qos(10))
 
     def _rig_id(self, settings: DiagnosisSettings) -> DiagnosisSettings:
         """The settings with ``hardware_id`` filled in from the namespace when empty."""

@@ -8,6 +8,12 @@ analyses the last ``window_s`` seconds
 the same ``window_seq``: ``bearing/spectrum``, ``bearing/envelope_spectrum``,
 ``bearing/band`` and ``bearing/window_status`` (JSON), plus its input status on
 ``/diagnostics``.
+
+Other sources: ``input_reliability: best_effort`` subscribes best effort, so a
+best-effort sensor driver is received; ``input_channel_names`` with
+``input_sample_rate_hz`` take plain ``Float32MultiArray`` blocks without our
+labels (stamped on receipt by the node clock; see
+:meth:`~bearing_monitor.stages.envelope.EnvelopeStage.plain_block`).
 """
 
 from __future__ import annotations
@@ -48,6 +54,7 @@ class EnvelopeNode(Node):
         self.stage = EnvelopeStage(stream, analysis, self._rig_id(settings))
         self._params = Reconfigurable(self, [stream, analysis, settings], self._reconfigure)
         qos = msgs.accel_qos(settings.qos_depth)
+        input_qos = msgs.accel_qos(settings.qos_depth, settings.input_reliability)
         self._spec_pub = self.create_publisher(Float32MultiArray, topics.SPECTRUM, qos)
         self._env_pub = self.create_publisher(Float32MultiArray, topics.ENVELOPE, qos)
         self._band_pub = self.create_publisher(Float32MultiArray, topics.BAND, qos)
@@ -56,7 +63,7 @@ class EnvelopeNode(Node):
         errors = self.stage.errors
         self.create_subscription(Float32MultiArray, topics.ACCEL,
                                  guarded(self, errors, topics.ACCEL, self._on_block),
-                                 qos, qos_overriding_options=msgs.qos_overrides())
+                                 input_qos, qos_overriding_options=msgs.qos_overrides())
         self.create_subscription(String, topics.RIG,
                                  guarded(self, errors, topics.RIG, self._on_rig),
                                  msgs.latched_qos())
@@ -76,7 +83,9 @@ class EnvelopeNode(Node):
         self.stage.units = decode_rig(msg).units
 
     def _on_block(self, msg: Float32MultiArray) -> None:
-        block = decode_accel(msg)  # InputError -> counted as malformed by guarded()
+        # InputError -> counted as malformed by guarded()
+        block = (self.stage.plain_block(msg, self.get_clock().now().nanoseconds)
+                 if self.stage.settings.plain_input else decode_accel(msg))
         before = self.stage.analysis_errors
         for done in self.stage.push(block, time.monotonic()):
             self._publish_window(done)

@@ -24,6 +24,7 @@ from bearing_monitor.core.stream.hysteresis import (
 from bearing_monitor.core.vocabulary import Level
 from bearing_monitor.errors import ConfigError, InputError
 from bearing_monitor.stages.join import JoinedWindow, WindowJoin
+from bearing_monitor.stages.speed import SPEED_SOURCES, SpeedTrack, WindowSpeed
 from bearing_monitor.stages.status import InputErrors, StatusReport
 
 __all__ = ['DiagnosedWindow', 'DiagnosisSettings', 'DiagnosisStage', 'FaultRow',
@@ -66,6 +67,22 @@ class DiagnosisSettings:
     hardware_id : str
         Names the rig in /diagnostics ('' = from the node namespace: /rig1 -> rig1);
         a bearing's status is named rig/bearing.
+    speed_source : str
+        Where the shaft speed comes from (:mod:`bearing_monitor.stages.speed`):
+        ``rig`` (bearing/rig or ``shaft_speed_hz``), ``float64``
+        (``std_msgs/Float64`` in Hz on ``speed_topic``) or ``joint_state``
+        (``sensor_msgs/JointState`` on ``speed_topic``, joint ``speed_joint``,
+        rad/s).
+    speed_topic : str
+        The speed topic (relative: in the node's namespace).
+    speed_joint : str
+        The JointState joint whose velocity is the shaft's.
+    speed_timeout_s : float
+        A window without a speed sample of its own uses the last one up to
+        this old, s; older: the window is ``unknown``.
+    speed_change_tolerance : float
+        Largest relative speed change inside a window that is diagnosed:
+        half the slip range the fault combs search (``slip`` 2 %).
     """
 
     data_timeout_s: float = param(3.0, lo=0.1, hi=3600.0)
@@ -82,9 +99,20 @@ class DiagnosisSettings:
     qos_depth: int = param(100, lo=1, hi=100_000, read_only=True)
     diagnostics_period_s: float = param(1.0, lo=0.05, hi=60.0, read_only=True)
     hardware_id: str = param('')
+    speed_source: str = param('rig', choices=SPEED_SOURCES, read_only=True)
+    speed_topic: str = param('bearing/shaft_speed', read_only=True)
+    speed_joint: str = param('', read_only=True)
+    speed_timeout_s: float = param(2.0, lo=0.01, hi=3600.0)
+    speed_change_tolerance: float = param(0.01, lo=0.0, lo_open=True, hi=0.5)
 
     def __post_init__(self) -> None:
         validate(self)
+        if self.speed_source == 'joint_state' and not self.speed_joint:
+            msg = "speed_source 'joint_state' needs speed_joint, the joint's name (got '')"
+            raise ConfigError(msg)
+        if self.speed_source != 'rig' and not self.speed_topic:
+            msg = f'speed_source {self.speed_source!r} needs speed_topic (got \'\')'
+            raise ConfigError(msg)
         n = (len(self.bearing_names), len(self.bearing_presets), len(self.bearing_channels))
         if len(set(n)) != 1:
             msg = (f'bearing_names, bearing_presets and bearing_channels must have the same '
@@ -126,7 +154,8 @@ class DiagnosisSettings:
 
 def diagnose_rig_window(analysis: WindowAnalysis, rig: RigInfo, *,
                         config: DiagnosisConfig = DiagnosisConfig(),
-                        shaft_hz: float | None = None) -> dict[str, BearingWindow]:
+                        shaft_hz: float | None = None,
+                        speed_hz: float | None = None) -> dict[str, BearingWindow]:
     """Diagnose each bearing of the rig on its own channels (shared lines attributed).
 
     A rig with signature ``'spectrum'`` turns raw-spectrum scoring on.
@@ -141,13 +170,17 @@ def diagnose_rig_window(analysis: WindowAnalysis, rig: RigInfo, *,
         Detection options.
     shaft_hz : float, optional
         Used when the rig does not give the shaft speed, Hz.
+    speed_hz : float, optional
+        The window's measured shaft speed (a speed topic), Hz: used before
+        the rig's.
 
     Raises
     ------
     InputError
         No shaft speed known.
     """
-    f_r = rig.shaft_hz if rig.shaft_hz is not None else shaft_hz
+    f_r = speed_hz if speed_hz is not None else (
+        rig.shaft_hz if rig.shaft_hz is not None else shaft_hz)
     if f_r is None:
         msg = 'shaft speed unknown: the rig gives none and no shaft_hz fallback is set'
         raise InputError(msg)
@@ -251,6 +284,20 @@ class DiagnosisStage:
         #: The last rig/stream disagreement ('' none yet) and when it was seen, s.
         self.mismatch = ''
         self._mismatch_at = -math.inf
+        self.speed = self._speed_track(settings)
+        self.window_speed: WindowSpeed | None = None
+
+    @staticmethod
+    def _speed_track(settings: DiagnosisSettings) -> SpeedTrack | None:
+        if settings.speed_source == 'rig':
+            return None
+        return SpeedTrack(tolerance=settings.speed_change_tolerance,
+                          timeout_s=settings.speed_timeout_s)
+
+    def set_speed(self, shaft_hz: float, now: float) -> None:
+        """One sample of the speed topic (Hz, checked), received at ``now`` (s)."""
+        if self.speed is not None:
+            self.speed.add(now, shaft_hz)
 
     @property
     def rig(self) -> RigInfo:
@@ -266,6 +313,9 @@ class DiagnosisStage:
         self._fallback = settings.fallback_rig()
         self.fallback_shaft_hz = settings.shaft_speed_hz
         self.errors.hold_s = settings.warn_hold_s
+        if self.speed is not None:
+            self.speed.tolerance = settings.speed_change_tolerance
+            self.speed.timeout_s = settings.speed_timeout_s
 
     def set_rig(self, rig: RigInfo) -> None:
         """Take a new bearing/rig description (other bearings: the tracks restart)."""
@@ -284,8 +334,7 @@ class DiagnosisStage:
         disagree = rig_stream_mismatch(analysis, self.rig)
         if disagree:
             self.mismatch, self._mismatch_at = next(iter(disagree.values())), now
-        results = diagnose_rig_window(analysis, self.rig, config=self.diagnosis,
-                                      shaft_hz=self.fallback_shaft_hz)
+        results = self._window_results(analysis, now)
         rows, decisions = [], {}
         for bearing, bw in results.items():
             dec = self.tracker.update(bearing, bw.diagnosis, expected=bw.expected,
@@ -299,6 +348,25 @@ class DiagnosisStage:
         self.decisions.update(decisions)
         self.windows += 1
         return DiagnosedWindow(tuple(rows), results, decisions)
+
+    def _window_results(self, analysis: WindowAnalysis, now: float
+                        ) -> dict[str, BearingWindow]:
+        """Each bearing's result: at the window's measured speed when a topic gives it."""
+        if self.speed is None:
+            return diagnose_rig_window(analysis, self.rig, config=self.diagnosis,
+                                       shaft_hz=self.fallback_shaft_hz)
+        span = max((ch.n_samples / ch.fs_hz for ch in analysis.channels if ch.fs_hz > 0),
+                   default=0.0)
+        ws = self.window_speed = self.speed.window(now, span, self.settings.speed_topic)
+        if ws.shaft_hz is None:
+            # a known speed is what places the fault combs: without one, nothing to assess
+            last = self.speed.last
+            f_r = last[1] if last else (self.rig.shaft_hz or self.fallback_shaft_hz or 1.0)
+            return {name: BearingWindow(not_assessed(f_r, ws.reason),
+                                        self.rig.geometry(name).frequencies(f_r).as_dict())
+                    for name in self.rig.bearings}
+        return diagnose_rig_window(analysis, self.rig, config=self.diagnosis,
+                                   shaft_hz=self.fallback_shaft_hz, speed_hz=ws.shaft_hz)
 
     def _bearing_status(self, bearing: str, now: float) -> StatusReport:
         spec = self.rig.bearings[bearing]
@@ -343,6 +411,10 @@ class DiagnosisStage:
         if recent_mismatch:
             text += f'; rig and stream disagree: {self.mismatch}'
         values['rig_stream_mismatch'] = self.mismatch
+        values['speed_source'] = self.settings.speed_source
+        if self.window_speed is not None:
+            values['window_shaft_hz'] = self.window_speed.shaft_hz or math.nan
+            values['window_speed_change'] = self.window_speed.change
         out.append(StatusReport('input', self.settings.hardware_id or 'rig', level, text,
                                 values))
         return out

@@ -9,10 +9,12 @@ from typing import Any
 
 from bearing_monitor.core.config import param, validate
 from bearing_monitor.core.diagnosis.analysis import AnalysisConfig, WindowAnalysis, analyze_window
-from bearing_monitor.core.stream.blocks import AccelBlock
+from bearing_monitor.core.stream.blocks import AccelBlock, check_channel_names
 from bearing_monitor.core.stream.windows import StreamConfig, StreamCounters, Window, WindowBuffer
 from bearing_monitor.core.vocabulary import Level
+from bearing_monitor.errors import ConfigError, InputError
 from bearing_monitor.stages.status import InputErrors, StatusReport
+from bearing_monitor.wire.arrays import PLAIN_LAYOUTS, MultiArrayLike, decode_plain_samples
 from bearing_monitor.wire.payloads import transported, window_status
 from bearing_monitor.wire.topics import ACCEL
 
@@ -37,6 +39,20 @@ class EnvelopeSettings:
         long after it happened, s.
     hardware_id : str
         Names the rig in /diagnostics ('' = from the node namespace: /rig1 -> rig1).
+    input_reliability : str
+        QoS reliability of the ``bearing/accel`` subscription: ``reliable``
+        (the default: no block lost in transport, what our simulator, ``play``
+        and reliable drivers offer) or ``best_effort`` (also matches a
+        best-effort sensor driver, which a reliable subscription never
+        receives from; a block lost in transport is then a counted loss).
+    input_channel_names : tuple of str
+        Plain input: the channel names of unlabelled ``Float32MultiArray``
+        blocks (a third-party driver's). Empty: blocks carry our labels.
+    input_sample_rate_hz : float
+        Plain input: their sample rate, Hz (0 with labelled blocks).
+    input_layout : str
+        Plain input: ``interleaved`` (N x C, sample by sample) or
+        ``channel_major`` (C x N).
     """
 
     qos_depth: int = param(100, lo=1, hi=100_000, read_only=True)
@@ -44,9 +60,29 @@ class EnvelopeSettings:
     data_timeout_s: float = param(5.0, lo=0.1, hi=3600.0)
     warn_hold_s: float = param(3.0, lo=0.0, hi=3600.0)
     hardware_id: str = param('')
+    input_reliability: str = param('reliable', choices=('reliable', 'best_effort'),
+                                   read_only=True)
+    input_channel_names: tuple[str, ...] = param((), kind=str, length=0)
+    input_sample_rate_hz: float = param(0.0, lo=0.0, hi=1.0e7)
+    input_layout: str = param('interleaved', choices=PLAIN_LAYOUTS)
 
     def __post_init__(self) -> None:
         validate(self)
+        if bool(self.input_channel_names) != (self.input_sample_rate_hz > 0):
+            msg = ('plain input needs both input_channel_names and input_sample_rate_hz > 0 '
+                   f'(got {list(self.input_channel_names)} and {self.input_sample_rate_hz:g} '
+                   'Hz); leave both unset for labelled blocks')
+            raise ConfigError(msg)
+        if self.input_channel_names:
+            try:
+                check_channel_names(self.input_channel_names, 'input_channel_names')
+            except InputError as exc:
+                raise ConfigError(str(exc)) from None
+
+    @property
+    def plain_input(self) -> bool:
+        """Blocks are plain arrays described by the ``input_*`` settings."""
+        return bool(self.input_channel_names)
 
 
 @dataclass(frozen=True)
@@ -104,6 +140,7 @@ class EnvelopeStage:
         #: NaN/Inf samples received (cut out of the analysis) and when the last came, s.
         self.invalid_samples = 0
         self._invalid_at = -math.inf
+        self._plain_seq = -1
         self._restart_at = -math.inf
         self._last_block: float | None = None
 
@@ -121,6 +158,23 @@ class EnvelopeStage:
             self.buffer.counters = counters
         self.stream, self.analysis, self.settings = stream, analysis, settings
         self.errors.hold_s = settings.warn_hold_s
+
+    def plain_block(self, msg: MultiArrayLike, stamp_ns: int) -> AccelBlock:
+        """A block from a plain array (``input_*`` settings), stamped ``stamp_ns`` (receipt).
+
+        A plain array has no sequence number: blocks are numbered in arrival
+        order, so a block lost in transport is not seen as a loss (the
+        windows just run on), and a publisher restart is not seen either.
+        """
+        s = self.settings
+        if not s.plain_input:
+            msg_ = 'plain_block needs input_channel_names and input_sample_rate_hz'
+            raise InputError(msg_)
+        data = decode_plain_samples(msg, channels=len(s.input_channel_names),
+                                    layout=s.input_layout)
+        self._plain_seq += 1
+        return AccelBlock(data, s.input_sample_rate_hz, s.input_channel_names,
+                          self._plain_seq, int(stamp_ns))
 
     def push(self, block: AccelBlock, now: float) -> list[AnalysedWindow]:
         """Add one block received at ``now`` (s, monotonic); the windows it completes."""
@@ -192,6 +246,10 @@ class EnvelopeStage:
             'last_restart': c.last_restart,
             'analysis_ms': self.analysis_ms, 'analysis_errors': self.analysis_errors,
             'window_s': self.stream.window_s, 'overlap': self.stream.overlap,
-            'data_timeout_s': self.settings.data_timeout_s}
+            'data_timeout_s': self.settings.data_timeout_s,
+            'input': ('plain ' + ','.join(self.settings.input_channel_names) + ' at '
+                      f'{self.settings.input_sample_rate_hz:g} Hz'
+                      if self.settings.plain_input else 'labelled blocks'),
+            'input_reliability': self.settings.input_reliability}
         values.update(self.errors.values())
         return StatusReport('input', self.settings.hardware_id or 'rig', level, text, values)

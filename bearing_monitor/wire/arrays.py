@@ -50,10 +50,10 @@ from bearing_monitor.wire.topics import (
 )
 
 __all__ = [
-    'FAULT_FIELDS', 'Array2D', 'BandBlock', 'FaultFrequencyBlock', 'MultiArrayLike',
-    'SpectrumBlock', 'decode_accel', 'decode_band', 'decode_fault_frequency',
-    'decode_spectrum', 'encode_accel', 'encode_band', 'encode_fault_frequency',
-    'encode_spectrum',
+    'FAULT_FIELDS', 'PLAIN_LAYOUTS', 'Array2D', 'BandBlock', 'FaultFrequencyBlock',
+    'MultiArrayLike', 'SpectrumBlock', 'decode_accel', 'decode_band',
+    'decode_fault_frequency', 'decode_plain_samples', 'decode_spectrum', 'encode_accel',
+    'encode_band', 'encode_fault_frequency', 'encode_spectrum',
 ]
 
 #: Fields of the second dimension of ``bearing/fault_frequency``, in order.
@@ -149,6 +149,50 @@ def decode_accel(msg: MultiArrayLike) -> AccelBlock:
     kv = parse_kv(label1, 'sample', ACCEL)
     return AccelBlock(data.astype(np.float64), get_float(kv, 'fs_hz', ACCEL), names,
                       get_int(kv, 'seq', ACCEL), get_int(kv, 'stamp_ns', ACCEL))
+
+
+#: ``input_layout`` values of plain (unlabelled) sample arrays.
+PLAIN_LAYOUTS = ('interleaved', 'channel_major')
+
+
+def decode_plain_samples(msg: MultiArrayLike, *, channels: int, layout: str,
+                         topic: str = ACCEL) -> npt.NDArray[np.float64]:
+    """The (C, N) samples of a plain ``Float32MultiArray`` (no labels of ours).
+
+    A third-party driver's block: ``data`` holds ``channels`` x N values,
+    ``interleaved`` (sample 0 of every channel, then sample 1, ...: an N x C
+    array, as most acquisition drivers publish) or ``channel_major`` (a C x N
+    array). Its layout, if it gives two dimensions, must agree; labels,
+    offsets and strides beyond that are not read.
+
+    Raises
+    ------
+    InputError
+        Not an array, a length that is not a multiple of ``channels``, a
+        layout that contradicts it, more than ``MAX_BLOCK_VALUES`` values.
+    """
+    try:
+        dims = list(msg.layout.dim)
+        raw = msg.data
+    except AttributeError as exc:
+        err = f'{topic}: not a Float32MultiArray ({exc})'
+        raise InputError(err) from None
+    n_values = len(raw)
+    if n_values > MAX_BLOCK_VALUES:
+        err = f'{topic}: absurd array size {n_values} values (limit {MAX_BLOCK_VALUES})'
+        raise InputError(err)
+    if n_values == 0 or n_values % channels:
+        err = (f'{topic}: {n_values} values are not {channels} channels of whole samples '
+               '(input_channel_names)')
+        raise InputError(err)
+    n = n_values // channels
+    want = (n, channels) if layout == 'interleaved' else (channels, n)
+    if len(dims) == 2 and (int(dims[0].size), int(dims[1].size)) != want:
+        err = (f'{topic}: layout says {dims[0].size} x {dims[1].size}, {layout} samples of '
+               f'{channels} channels are {want[0]} x {want[1]}')
+        raise InputError(err)
+    data = np.asarray(raw, dtype=np.float64).reshape(want)
+    return np.ascontiguousarray(data.T if layout == 'interleaved' else data)
 
 
 # ---------------------------------------------------------------- spectra

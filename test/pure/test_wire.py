@@ -175,3 +175,45 @@ def test_json_payloads_are_objects() -> None:
         payloads.decode_json(Obj(data='[1, 2]'), topics.RIG)
     with pytest.raises(InputError, match='not a std_msgs/String'):
         payloads.decode_json(object(), topics.RIG)
+
+
+# ------------------------------------------------------------ plain arrays, speed
+def test_plain_samples_interleaved_and_channel_major() -> None:
+    x = np.arange(12, dtype=np.float64).reshape(3, 4)          # 3 channels, 4 samples
+    interleaved = Obj(layout=Obj(dim=[], data_offset=0), data=list(x.T.ravel()))
+    assert_array_equal(arrays.decode_plain_samples(interleaved, channels=3,
+                                                   layout='interleaved'), x)
+    dims = [Obj(label='', size=3, stride=12), Obj(label='', size=4, stride=4)]
+    major = Obj(layout=Obj(dim=dims, data_offset=0), data=list(x.ravel()))
+    assert_array_equal(arrays.decode_plain_samples(major, channels=3,
+                                                   layout='channel_major'), x)
+
+
+@pytest.mark.parametrize(('data', 'dims', 'words'), [
+    ([0.0] * 10, [], '10 values are not 3 channels of whole samples'),
+    ([], [], '0 values are not 3 channels'),
+    ([0.0] * 12, [(3, 4)], 'layout says 3 x 4, interleaved samples of 3 channels are 4 x 3'),
+])
+def test_plain_samples_that_do_not_fit_are_refused(data, dims, words) -> None:
+    layout = [Obj(label='', size=r, stride=r * c) for r, c in dims] + \
+        [Obj(label='', size=c, stride=c) for _, c in dims]
+    m = Obj(layout=Obj(dim=layout, data_offset=0), data=data)
+    with pytest.raises(InputError) as info:
+        arrays.decode_plain_samples(m, channels=3, layout='interleaved')
+    assert words in str(info.value)
+
+
+def test_speed_messages_decode_and_refuse() -> None:
+    from bearing_monitor.wire.speed import decode_float64_speed, decode_joint_speed
+
+    assert decode_float64_speed(Obj(data=25.0), 'bearing/shaft_speed') == 25.0
+    js = Obj(name=['wheel', 'spindle'], velocity=[1.0, -2 * math.pi * 30.0])
+    assert decode_joint_speed(js, 'spindle', 'joints') == pytest.approx(30.0)
+    with pytest.raises(InputError, match=r"joints: no joint 'shaft' in the JointState "
+                                         r"\(joints: 'wheel', 'spindle'\)"):
+        decode_joint_speed(js, 'shaft', 'joints')
+    with pytest.raises(InputError, match='gives no velocity for joint'):
+        decode_joint_speed(Obj(name=['spindle'], velocity=[]), 'spindle', 'joints')
+    for bad in (float('nan'), 0.0, -3.0, 2000.0, True):
+        with pytest.raises(InputError, match=r'shaft speed in \(0, 1000\] Hz'):
+            decode_float64_speed(Obj(data=bad), 'bearing/shaft_speed')

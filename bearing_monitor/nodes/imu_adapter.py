@@ -1,0 +1,147 @@
+"""IMU adapter node: ``sensor_msgs/Imu`` topics -> ``bearing/accel`` blocks and ``bearing/rig``.
+
+Subscribes to each of ``imu_topics`` (sensor-data QoS: best effort, or reliable
+with ``input_reliability: reliable``), hands every message's header stamp and
+``linear_acceleration`` to :class:`~bearing_monitor.stages.imu.ImuStage`, and
+publishes the blocks it completes on ``bearing/accel`` (RELIABLE, KEEP_LAST about
+one second of blocks), the bearings and channels on the latched ``bearing/rig``
+(again whenever the rate from the stamps or the bearing parameters change), and
+its status on ``/diagnostics``. The envelope and diagnosis nodes analyse the
+stream as they do the simulator's. docs/imu.md tells how to feed a robot's IMU.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu
+from std_msgs.msg import Float32MultiArray, String
+
+from bearing_monitor import msgs
+from bearing_monitor.nodes.diagnostics import diagnostic_array, guarded
+from bearing_monitor.nodes.params import Reconfigurable, declare_config
+from bearing_monitor.nodes.process import hold_wake_latency, spin_nodes
+from bearing_monitor.nodes.tuning import ProcessSettings
+from bearing_monitor.stages.imu import ImuSettings, ImuStage
+from bearing_monitor.stages.status import default_hardware_id
+from bearing_monitor.wire import topics
+
+#: Rate assumed to size the bearing/accel history when none is declared, Hz (the
+#: fastest IMUs; a deeper history costs only memory).
+ASSUMED_RATE_HZ = 8000.0
+#: Most messages a callback takes from its subscription's queue after its own (docs/imu.md:
+#: one executor cycle per message costs ~150 us in rclpy, a take ~25 us).
+DRAIN_MESSAGES = 256
+
+
+def imu_qos(reliability: str, depth: int) -> QoSProfile:
+    """The Imu subscriptions' QoS: ``qos_profile_sensor_data`` with our depth and reliability.
+
+    A best-effort subscription matches best-effort and reliable publishers; a reliable
+    one only reliable publishers (the DDS request/offer rule).
+    """
+    return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT if reliability == 'best_effort'
+                      else ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                      depth=depth, durability=DurabilityPolicy.VOLATILE)
+
+
+class ImuAdapter(Node):
+    """ROS 2 node turning Imu messages into the bearing/accel stream."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('imu_adapter', **kwargs)
+        settings = declare_config(self, ImuSettings)
+        self._wake_latency = hold_wake_latency(self, declare_config(self, ProcessSettings))
+        self._names = tuple(self.resolve_topic_name(t) for t in settings.imu_topics)
+        self.stage = ImuStage(self._rig_id(settings), names=self._names, now=time.monotonic())
+        self._params = Reconfigurable(self, [settings], self._reconfigure)
+        depth = msgs.default_depth(settings.sample_rate_hz or ASSUMED_RATE_HZ,
+                                   settings.block_samples)
+        self._accel_pub = self.create_publisher(Float32MultiArray, topics.ACCEL,
+                                                msgs.accel_qos(depth),
+                                                qos_overriding_options=msgs.qos_overrides())
+        self._rig_pub = self.create_publisher(String, topics.RIG, msgs.latched_qos())
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        qos = imu_qos(settings.input_reliability, settings.input_depth)
+        self._imu_subscriptions: list[Any] = []
+        for index, topic in enumerate(settings.imu_topics):
+            self._imu_subscriptions.append(self.create_subscription(
+                Imu, topic, guarded(self, self.stage.errors, topic, self._on_imu(index)),
+                qos, qos_overriding_options=msgs.qos_overrides()))
+        self._rig_sent = self.stage.rig
+        self._rig_pub.publish(msgs.rig_to_msg(self._rig_sent))
+        self.create_timer(settings.diagnostics_period_s, self.publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _rig_id(self, settings: ImuSettings) -> ImuSettings:
+        """The settings with ``hardware_id`` filled in from the namespace when empty."""
+        rig = settings.hardware_id or default_hardware_id(self.get_namespace())
+        return dataclasses.replace(settings, hardware_id=rig)
+
+    def _reconfigure(self, new: list[Any]) -> None:
+        self.stage.configure(self._rig_id(new[0]))
+        self._publish_rig()
+
+    def _on_imu(self, index: int) -> Callable[[Any], None]:
+        """The callback of topic ``index``: stamp and acceleration into the stage.
+
+        It then takes what else waits in the subscription's queue itself (at most
+        :data:`DRAIN_MESSAGES`), as the executor does (``Subscription.handle.take_message``):
+        at 4 kHz an executor cycle per message would cost more than half a core.
+        """
+        push, pending, clock = self.stage.push, self.stage.pending, time.monotonic
+
+        def on_imu(msg: Imu) -> None:
+            stamp, acc = msg.header.stamp, msg.linear_acceleration
+            push(index, stamp.sec * 1_000_000_000 + stamp.nanosec, acc.x, acc.y, acc.z,
+                 clock())
+            handle = self._imu_subscriptions[index].handle
+            with handle:
+                for _ in range(DRAIN_MESSAGES):
+                    taken = handle.take_message(Imu, False)
+                    if taken is None:
+                        break
+                    stamp, acc = taken[0].header.stamp, taken[0].linear_acceleration
+                    push(index, stamp.sec * 1_000_000_000 + stamp.nanosec, acc.x, acc.y,
+                         acc.z, clock())
+            if pending:
+                self._publish_blocks()
+        return on_imu
+
+    def _publish_blocks(self) -> None:
+        for block in self.stage.take():
+            self._accel_pub.publish(msgs.accel_to_msg(
+                block.data, fs_hz=block.fs_hz, channel_names=block.channel_names,
+                seq=block.seq, stamp_ns=block.stamp_ns))
+        self._publish_rig()
+
+    def _publish_rig(self) -> None:
+        """Publish bearing/rig again when it changed (rate found in the stamps, parameters)."""
+        if self.stage.rig != self._rig_sent:
+            self._rig_sent = self.stage.rig
+            self._rig_pub.publish(msgs.rig_to_msg(self._rig_sent))
+
+    def publish_diagnostics(self) -> None:
+        """Publish the input status on /diagnostics now."""
+        report = self.stage.status(time.monotonic(), publishers={
+            name: self.count_publishers(name) for name in self._names})
+        report = dataclasses.replace(
+            report, values=dict(report.values, cpu_wake_latency=self._wake_latency()))
+        self._diag_pub.publish(diagnostic_array(self, [report]))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the IMU adapter node (``ros2 run bearing_monitor imu_adapter``)."""
+    return spin_nodes('imu_adapter', [ImuAdapter], args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""Other inputs in process: a best-effort driver, plain arrays, a JointState speed topic.
+
+Issue 11 items 4b, 4c, 4e over real topics (nodes in this process, one executor).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray, String
+from support import listen, sim_blocks, spin_until
+
+from bearing_monitor import msgs
+from bearing_monitor.wire import topics
+from bearing_monitor.wire.arrays import decode_fault_frequency
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def _best_effort(depth: int = 100) -> QoSProfile:
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def test_a_best_effort_driver_needs_input_reliability_best_effort(ros) -> None:
+    """A reliable subscription never matches a best-effort publisher (QoS incompatible);
+    with ``input_reliability: best_effort`` its blocks are analysed."""
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+
+    strict = EnvelopeNode(namespace='strict')
+    lenient = EnvelopeNode(namespace='lenient', parameter_overrides=[
+        Parameter('input_reliability', value='best_effort')])
+    src = ros.get_nodes()[0] if ros.get_nodes() else None
+    import rclpy
+
+    src = rclpy.create_node('driver')
+    for n in (strict, lenient, src):
+        ros.add_node(n)
+    try:
+        pubs = {ns: src.create_publisher(Float32MultiArray, f'/{ns}/{topics.ACCEL}',
+                                         _best_effort()) for ns in ('strict', 'lenient')}
+        windows = {ns: listen(src, String, f'/{ns}/{topics.WINDOW_STATUS}')
+                   for ns in ('strict', 'lenient')}
+        assert spin_until(ros, lambda: pubs['lenient'].get_subscription_count() == 1, 10.0)
+        assert pubs['strict'].get_subscription_count() == 0     # incompatible QoS
+        blocks, _, _ = sim_blocks(20)
+        for b in blocks:
+            for pub in pubs.values():
+                pub.publish(msgs.accel_to_msg(b.data, fs_hz=b.fs_hz,
+                                              channel_names=b.channel_names, seq=b.seq,
+                                              stamp_ns=b.stamp_ns))
+            spin_until(ros, lambda: False, 0.01)
+        assert spin_until(ros, lambda: len(windows['lenient']) >= 3, 10.0)
+        assert windows['strict'] == []
+        status = lenient.stage.status(0.0)
+        assert status.values['input_reliability'] == 'best_effort'
+    finally:
+        for n in (strict, lenient, src):
+            n.destroy_node()
+
+
+def test_plain_arrays_and_a_joint_state_speed_through_the_nodes(ros) -> None:
+    """An unlabelled interleaved array driver at 28 Hz under a rig saying 25 Hz, the
+    speed from a JointState (spindle, rad/s): the outer race is found at 28 Hz."""
+    import rclpy
+
+    from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+
+    blocks, rig, sim = sim_blocks(40, seed=6, shaft_speed_hz=28.0)
+    rig = dict(rig, shaft_hz=25.0)       # the rig's nominal speed is not the machine's
+    env = EnvelopeNode(namespace='m1', parameter_overrides=[
+        Parameter('input_channel_names', value=list(sim.channel_names)),
+        Parameter('input_sample_rate_hz', value=sim.sample_rate_hz)])
+    diag = DiagnosisNode(namespace='m1', parameter_overrides=[
+        Parameter('speed_source', value='joint_state'),
+        Parameter('speed_topic', value='joint_states'),
+        Parameter('speed_joint', value='spindle')])
+    src = rclpy.create_node('driver', namespace='m1')
+    for n in (env, diag, src):
+        ros.add_node(n)
+    try:
+        accel = src.create_publisher(Float32MultiArray, topics.ACCEL, msgs.accel_qos(100))
+        rig_pub = src.create_publisher(String, topics.RIG, msgs.latched_qos())
+        joints = src.create_publisher(JointState, 'joint_states', 10)
+        rows = listen(src, Float32MultiArray, topics.FAULT_FREQUENCY, msgs.accel_qos(100))
+        assert spin_until(ros, lambda: accel.get_subscription_count() >= 1
+                          and joints.get_subscription_count() >= 1, 10.0)
+        rig_pub.publish(msgs.rig_to_msg(rig))
+        for b in blocks:
+            plain = Float32MultiArray(data=b.data.T.ravel().astype(np.float32).tolist())
+            accel.publish(plain)
+            js = JointState(name=['wheel', 'spindle'], velocity=[0.3, 2 * math.pi * 28.0])
+            joints.publish(js)
+            spin_until(ros, lambda: False, 0.1)      # a real-time-like pace: 0.1 s a block
+        assert spin_until(ros, lambda: len(rows) >= 5, 20.0)
+        truth = sim.ground_truth()['bearings']['front']['fault_hz']
+        dec = diag.decisions['front']
+        assert dec.fault == 'outer_race', dec.message
+        assert abs(dec.frequency_hz - truth) < 0.005 * truth
+        last = decode_fault_frequency(rows[-1]).as_dict()['front']
+        assert abs(last['detected_hz'] - truth) < 0.005 * truth
+        assert env.stage.counters.windows >= 5 and env.stage.errors.total == 0
+    finally:
+        for n in (env, diag, src):
+            n.destroy_node()

@@ -1,0 +1,133 @@
+"""The launch files name only what the package has (no ``ros2 launch`` on PyPI).
+
+Issue 11 item 7. Each ``launch/*.launch.xml`` is parsed; every executable must
+be a console script of setup.py, every ``<param name>`` a parameter the node
+declares (the node is built here, in process) and its value one the node
+accepts, every file it names must exist in the package (``$(find-pkg-share
+bearing_monitor)`` is the repository), every ``$(var x)`` a declared argument,
+and every ``<include>`` must pass only arguments the included file declares.
+The params files a launch file loads must configure only parameters their
+nodes declare.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pathlib
+import re
+import xml.etree.ElementTree as ET
+from typing import Any
+
+import pytest
+import yaml
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from support import REPO
+
+pytestmark = pytest.mark.timeout(120)
+
+LAUNCH = sorted((REPO / 'launch').glob('*.launch.xml'))
+SHARE = '$(find-pkg-share bearing_monitor)'
+VAR = re.compile(r'\$\(var ([A-Za-z_][A-Za-z0-9_]*)\)')
+
+
+def _console_scripts() -> dict[str, str]:
+    text = (REPO / 'setup.py').read_text()
+    return dict(re.findall(r"'([\w-]+) = (bearing_monitor[\w.]+):main'", text))
+
+
+def _path(text: str, args: dict[str, str]) -> pathlib.Path:
+    """A launch file path with the package share and the argument defaults filled in."""
+    text = VAR.sub(lambda m: args[m.group(1)], text)
+    assert text.startswith(SHARE + '/'), text
+    return REPO / text[len(SHARE) + 1:]
+
+
+def _args(root: ET.Element) -> dict[str, str]:
+    return {a.get('name', ''): a.get('default', '') for a in root.iter('arg')
+            if a.get('default') is not None or a.get('value') is None}
+
+
+def _node_class(module: str) -> type[Node]:
+    mod = importlib.import_module(module)
+    classes = [v for v in vars(mod).values()
+               if isinstance(v, type) and issubclass(v, Node) and v is not Node
+               and v.__module__ == module]
+    assert len(classes) == 1, (module, classes)
+    return classes[0]
+
+
+def test_there_are_a_rig_and_a_fleet_launch_file() -> None:
+    assert [p.name for p in LAUNCH] == ['fleet.launch.xml', 'rig.launch.xml']
+    rig = ET.parse(REPO / 'launch' / 'rig.launch.xml').getroot()
+    assert {'namespace', 'model', 'params_file'} <= set(_args(rig))
+
+
+@pytest.mark.parametrize('path', LAUNCH, ids=lambda p: p.name)
+def test_arguments_files_and_includes_exist(path: pathlib.Path) -> None:
+    root = ET.parse(path).getroot()
+    assert root.tag == 'launch'
+    args = _args(root)
+    text = path.read_text()
+    used = set(VAR.findall(text))
+    assert used <= set(args), f'undeclared arguments {used - set(args)}'
+    for elem in root.iter():
+        for key in ('from', 'file', 'default'):
+            value = elem.get(key, '')
+            if value.startswith(SHARE):
+                assert _path(value, args).is_file(), value
+    for inc in root.iter('include'):
+        included = ET.parse(_path(inc.get('file', ''), args)).getroot()
+        declared = set(_args(included))
+        passed = {a.get('name') for a in inc.findall('arg')}
+        assert passed <= declared, f'{path.name} passes unknown {passed - declared}'
+
+
+def _launched_nodes() -> list[tuple[pathlib.Path, ET.Element, dict[str, str]]]:
+    out = []
+    for path in LAUNCH:
+        root = ET.parse(path).getroot()
+        out += [(path, node, _args(root)) for node in root.iter('node')]
+    return out
+
+
+@pytest.mark.parametrize('where', _launched_nodes(),
+                         ids=lambda w: f'{w[0].name}:{w[1].get("exec")}')
+def test_every_node_parameter_is_declared_and_accepted(ros: Any, where: Any) -> None:
+    path, elem, args = where
+    scripts = _console_scripts()
+    assert elem.get('pkg') == 'bearing_monitor'
+    exe = elem.get('exec', '')
+    assert exe in scripts, f'{path.name}: no console script {exe!r} in setup.py'
+    node = _node_class(scripts[exe])()
+    try:
+        assert elem.get('name') == node.get_name()
+        for p in elem.findall('param'):
+            if p.get('from') is not None:
+                _check_params_file(node, _path(p.get('from', ''), args))
+                continue
+            name = p.get('name', '')
+            assert node.has_parameter(name), f'{exe} declares no parameter {name!r}'
+            value = VAR.sub(lambda m: args[m.group(1)], p.get('value', ''))
+            kind = type(node.get_parameter(name).value)
+            result = node.set_parameters([Parameter(name, value=kind(value))])[0]
+            # a read-only parameter refuses any set after start; its value is checked
+            # by the dataclass at construction, as overrides are
+            if not result.successful:
+                assert 'read-only' in result.reason, result.reason
+                node.destroy_node()
+                node = _node_class(scripts[exe])(
+                    parameter_overrides=[Parameter(name, value=kind(value))])
+    finally:
+        node.destroy_node()
+
+
+def _check_params_file(node: Node, path: pathlib.Path) -> None:
+    """Every parameter ``path`` sets for ``node`` (by its name, any namespace) is declared."""
+    doc = yaml.safe_load(path.read_text())
+    for key, section in doc.items():
+        if key.rsplit('/', 1)[-1] != node.get_name():
+            continue
+        assert key.startswith('/**'), f'{path.name}: {key!r} applies in one namespace only'
+        for name in section['ros__parameters']:
+            assert node.has_parameter(name), f'{path.name}: {node.get_name()} has no {name!r}'
