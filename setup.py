@@ -32,6 +32,7 @@ setup(
             'simulator_node = bearing_monitor.nodes.simulator_node:main',
             'envelope_node = bearing_monitor.nodes.envelope_node:main',
             'diagnosis_node = bearing_monitor.nodes.diagnosis_node:main',
+            'health_node = bearing_monitor.nodes.health_node:main',
             'monitor = bearing_monitor.nodes.monitor:main',
             'imu_adapter = bearing_monitor.nodes.imu_adapter:main',
         ],

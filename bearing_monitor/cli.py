@@ -31,6 +31,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'play': ('play', 'replay a bag with its recorded timing'),
     'import': ('import_', 'turn a real recording into a bag'),
     'bag': ('bag', 'inspect or repair a bag (info, repair)'),
+    'trend': ('trend', "a bearing's condition over its life: onset and remaining useful life"),
+    'health': ('health', 'print and plot the trend history of a health node (--db)'),
 }
 
 

@@ -21,6 +21,7 @@ import argparse
 import dataclasses
 import json
 import math
+import subprocess
 import sys
 import tempfile
 import time
@@ -351,27 +352,44 @@ def spacing_check(tables: dict[str, IndicatorTable], cfg: TrackerConfig) -> None
               f'score {s["score"]:.3f}, coverage {s["coverage"]:.2f}{drift}')
 
 
-def csv_speed(n_files: int = 1000) -> float:
-    """ms per snapshot of trend() on a folder of original-layout CSV files (10 s apart)."""
+def write_csv_folder(folder: Path, n_files: int) -> None:
+    """``n_files`` original-layout CSV files 10 s apart, from Bearing1_1's snapshots."""
     snaps = read_npz(DATA / 'Bearing1_1.npz')
     us = 65664.0 + np.arange(snaps.x.shape[-1]) * 1e6 / snaps.fs_hz
     # Each stored snapshot written ~twice in order: a 10 s spacing life of 2.8 h.
     pick = np.linspace(0, len(snaps) - 1, n_files).round().astype(int)
+    for i, j in enumerate(pick):
+        ts = 9 * 3600 + 39 * 60 + 39 + 10 * i
+        h, m, sec = int(ts // 3600) % 24, int(ts % 3600 // 60), int(ts % 60)
+        x = snaps.x[j]
+        text = '\n'.join(f'{h},{m},{sec},{u:.5g},{a:.3f},{b:.3f}'
+                         for u, a, b in zip(us, x[0], x[1], strict=True))
+        (folder / f'acc_{i + 1:05d}.csv').write_text(text + '\n')
+
+
+def csv_speed(n_files: int = 1000) -> float:
+    """ms per snapshot of trend() on a folder of original-layout CSV files (10 s apart).
+
+    Also times the command a user runs, ``bearing-monitor trend FOLDER --json``, as a
+    fresh process (interpreter start and imports included).
+    """
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        for i, j in enumerate(pick):
-            ts = 9 * 3600 + 39 * 60 + 39 + 10 * i
-            h, m, sec = int(ts // 3600) % 24, int(ts % 3600 // 60), int(ts % 60)
-            x = snaps.x[j]
-            text = '\n'.join(f'{h},{m},{sec},{u:.5g},{a:.3f},{b:.3f}'
-                             for u, a, b in zip(us, x[0], x[1], strict=True))
-            (folder / f'acc_{i + 1:05d}.csv').write_text(text + '\n')
+        write_csv_folder(folder, n_files)
         t0 = time.perf_counter()
         res = trend(folder, rpm=1800.0)
         spent = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        done = subprocess.run([sys.executable, '-m', 'bearing_monitor.cli', 'trend', str(folder),
+                               '--rpm', '1800', '--json'], capture_output=True, text=True,
+                              cwd=REPO, check=False)
+        cli_s = time.perf_counter() - t0
     print(f'\n## Speed: trend() on {n_files} original-layout CSV files: {spent:.2f} s in total, '
           f'{1e3 * spent / n_files:.2f} ms per snapshot (parse + indicators + tracker + RUL); '
           f'final: {res.final.message}')
+    last = done.stdout.strip().splitlines()[-1] if done.stdout.strip() else done.stderr
+    print(f'`bearing-monitor trend FOLDER --rpm 1800 --json` ({n_files} files, a new process): '
+          f'{cli_s:.2f} s wall, exit {done.returncode}; {last}')
     return 1e3 * spent / n_files
 
 

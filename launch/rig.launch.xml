@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
-<!-- One rig: simulator, envelope-analysis and diagnosis nodes under one namespace.
+<!-- One rig: simulator, envelope-analysis, diagnosis and health nodes under one namespace.
 
-  ros2 launch bearing_monitor rig.launch.xml namespace:=rig1
+  ros2 launch bearing_monitor rig.launch.xml namespace:=rig1 health_db:=/var/lib/bm/rig1.db
   ros2 launch bearing_monitor rig.launch.xml namespace:=press3 model:=paper \
       params_file:=/path/to/my_rig.yaml front_defect:=none
 
@@ -19,6 +19,8 @@ Checked by test/node/test_launch.py (no `ros2 launch` on PyPI).
        description="simulated front-bearing defect: none | outer_race | inner_race | ball"/>
   <arg name="params_file" default="$(find-pkg-share bearing_monitor)/config/paper_rig.yaml"
        description="the rig's parameters file (bearings, speed, sample rate)"/>
+  <arg name="health_db" default=""
+       description="the health node's trend database (SQLite; '' = in memory, no history kept)"/>
 
   <group>
     <push-ros-namespace namespace="$(var namespace)"/>
@@ -35,6 +37,10 @@ Checked by test/node/test_launch.py (no `ros2 launch` on PyPI).
     <node pkg="bearing_monitor" exec="diagnosis_node" name="diagnosis_node" output="screen">
       <param from="$(find-pkg-share bearing_monitor)/config/diagnosis.yaml"/>
       <param from="$(var params_file)"/>
+    </node>
+    <node pkg="bearing_monitor" exec="health_node" name="health_node" output="screen">
+      <param from="$(find-pkg-share bearing_monitor)/config/health.yaml"/>
+      <param name="db_path" value="$(var health_db)"/>
     </node>
   </group>
 </launch>

@@ -217,6 +217,28 @@ def sim_blocks(n_blocks: int, *, block: int = 1000, start_ns: int = 0,
     return blocks, rig, sim
 
 
+def step_blocks(seconds: float, *, step_at_s: float | None = None, gain: float = 1.0,
+                start_s: float = 0.0, start_seq: int = 0, seed: int = 0,
+                names: tuple[str, ...] = ('s1', 's2', 's3', 's4')) -> list[Any]:
+    """0.1 s ``AccelBlock`` s of white noise at 10 kHz (m/s^2), the first channel's amplitude
+    multiplied by ``gain`` from ``step_at_s`` on (a known change for the health tracker).
+
+    Block k ends at ``start_s + (k + 1) * 0.1`` s, stamped at its last sample.
+    """
+    from bearing_monitor.core.stream.blocks import AccelBlock
+
+    rng = np.random.default_rng(seed)
+    n = 1000
+    out = []
+    for k in range(int(round(seconds * 10))):
+        t_end = start_s + (k + 1) * 0.1
+        x = rng.standard_normal((len(names), n))
+        if step_at_s is not None and t_end > step_at_s:
+            x[0] *= gain
+        out.append(AccelBlock(x, FS, names, start_seq + k, round(t_end * 1e9) - 100_000))
+    return out
+
+
 def status_values(status: Any) -> dict[str, str]:
     """The key/values of a ``DiagnosticStatus``."""
     return {kv.key: kv.value for kv in status.values}

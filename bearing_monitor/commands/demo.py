@@ -10,6 +10,15 @@ worst diagnostic level of the bearings at the end.
 
 Exit code 0 when the detected fault is the simulated one (``none`` included),
 1 otherwise.
+
+``--namespace NS`` runs the rig's nodes under ``NS`` (``/rig1/bearing/accel``
+...): two demos with different namespaces on one ROS graph are two rigs, each
+judging only its own statuses. The simulator publishes the global ``/clock``
+with ``--clock`` (the default without ``--namespace``; with one, rigs side by
+side would fight over it, so it takes ``--clock`` explicitly).
+
+``--life [SPEEDUP]`` runs a bearing from healthy to failure instead
+(:mod:`bearing_monitor.commands.life`).
 """
 
 from __future__ import annotations
@@ -21,13 +30,13 @@ import sys
 import time
 from typing import Any
 
+from bearing_monitor.commands.life import SEED_MAX, add_life_arguments, run_life, spin_for
+from bearing_monitor.commands.options import add_namespace_option, namespace_of
 from bearing_monitor.core.vocabulary import DEFECT_KINDS, Level
 
 #: Defects the demo can seed in the front bearing ('none' last: the default is a fault).
 FAULTS = (*DEFECT_KINDS[1:], DEFECT_KINDS[0])
 MODELS = ('contact', 'paper')
-#: Largest simulator seed (the simulator node's ``seed`` parameter range).
-SEED_MAX = 2**31 - 1
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -44,6 +53,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f'simulator seed, 0..{SEED_MAX} (default 0)')
     parser.add_argument('--json', action='store_true',
                         help='last stdout line: one JSON object with the result')
+    add_namespace_option(parser, "run the rig's nodes under this namespace (default: the "
+                                 'root); demos under different namespaces are separate rigs')
+    parser.add_argument('--clock', action=argparse.BooleanOptionalAction, default=None,
+                        help='the simulator publishes /clock (default: yes without '
+                             '--namespace, no with one)')
+    add_life_arguments(parser)
 
 
 def _level(status: Any) -> str:
@@ -68,9 +83,14 @@ def _check(args: argparse.Namespace) -> None:
 
 
 class _Probe:
-    """What the demo listens to: the truth, the fault rows, the bearings' statuses."""
+    """What the demo listens to: the truth, the fault rows, the bearings' statuses.
 
-    def __init__(self, node: Any) -> None:
+    Only the statuses of this rig's diagnosis node count (their names start
+    with ``status_prefix``, its fully qualified name): ``/diagnostics`` is
+    global, other rigs publish there too.
+    """
+
+    def __init__(self, node: Any, status_prefix: str) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from std_msgs.msg import Float32MultiArray, String
 
@@ -78,6 +98,7 @@ class _Probe:
         from bearing_monitor.wire import topics
 
         self.state: dict[str, Any] = {'truth': None, 'faults': None, 'diag': {}}
+        self.prefix = status_prefix
         node.create_subscription(String, topics.TRUTH, self._on_truth, 10)
         node.create_subscription(Float32MultiArray, topics.FAULT_FREQUENCY,
                                  self._on_fault, msgs.accel_qos(100))
@@ -95,8 +116,8 @@ class _Probe:
 
     def _on_diag(self, m: Any) -> None:
         for s in m.status:
-            if s.name.endswith(' bearing'):
-                self.state['diag'][s.name.split(': ', 1)[-1]] = (
+            if s.name.startswith(self.prefix) and s.name.endswith(' bearing'):
+                self.state['diag'][s.name[len(self.prefix):]] = (
                     _level(s), s.message, {kv.key: kv.value for kv in s.values})
 
     def progress(self) -> str:
@@ -104,10 +125,6 @@ class _Probe:
         return '  |  '.join(parts) or 'waiting for diagnosis'
 
 
-def _spin_for(executor: Any, seconds: float) -> None:
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)
 
 
 def _stream(args: argparse.Namespace, executor: Any, sim: Any, probe: _Probe,
@@ -128,6 +145,8 @@ def _stream(args: argparse.Namespace, executor: Any, sim: Any, probe: _Probe,
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
+    if getattr(args, 'life', None) is not None:
+        return run_life(args)
     _check(args)
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -139,29 +158,33 @@ def run(args: argparse.Namespace) -> int:
     from bearing_monitor.nodes.tuning import freeze_startup_objects, keep_heap
 
     out = sys.stderr if args.json else sys.stdout
+    namespace = namespace_of(args) or '/'
+    clock = args.clock if args.clock is not None else namespace == '/'
     keep_heap()
     rclpy.init(args=[])
     executor = SingleThreadedExecutor()
     nodes: list[Any] = []
     try:
-        sim = SimulatorNode(parameter_overrides=[
+        sim = SimulatorNode(namespace=namespace, parameter_overrides=[
             Parameter('model', value=args.model), Parameter('front_defect', value=args.fault),
             Parameter('seed', value=int(args.seed)),
             Parameter('speedup', value=float(args.speedup)),
+            Parameter('publish_clock', value=bool(clock)),
             Parameter('wait_for_subscribers', value=1)])  # the envelope node
         # In paper mode the rig says signature 'spectrum' (BPFO lines in the raw
         # spectrum, paper Fig. 9) and the diagnosis scores the raw spectrum itself.
-        diagnosis = DiagnosisNode()
-        nodes += [sim, EnvelopeNode(), diagnosis, rclpy.create_node('bearing_monitor_demo')]
-        probe = _Probe(nodes[-1])
+        diagnosis = DiagnosisNode(namespace=namespace)
+        nodes += [sim, EnvelopeNode(namespace=namespace), diagnosis,
+                  rclpy.create_node('bearing_monitor_demo', namespace=namespace)]
+        probe = _Probe(nodes[-1], f'{diagnosis.get_fully_qualified_name()}: ')
         for node in nodes:
             executor.add_node(node)
         freeze_startup_objects()
         _stream(args, executor, sim, probe, out)
         # let the last window through the chain and one more /diagnostics go out
-        _spin_for(executor, 1.5)
+        spin_for(executor, 1.5)
         diagnosis.publish_diagnostics()
-        _spin_for(executor, 0.3)
+        spin_for(executor, 0.3)
     except (KeyboardInterrupt, ExternalShutdownException):
         print('demo: interrupted', file=sys.stderr)
         return 130

@@ -31,7 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bag', metavar='BAG', help='bag folder (or .mcap file)')
     parser.add_argument('--rate', type=float, default=1.0, metavar='R',
                         help='playback speed factor, 0.001..1000 (default 1.0)')
-    parser.add_argument('--loop', action='store_true', help='play again and again until stopped')
+    parser.add_argument('--loop', type=int, nargs='?', const=0, default=None, metavar='N',
+                        help='play again and again until stopped (or N >= 1 times); each '
+                             'replay starts the bag time over, which the nodes take as a '
+                             'restart of the stream')
     parser.add_argument('--clock', action='store_true',
                         help='publish /clock with the bag time (for use_sim_time)')
     parser.add_argument('--clock-hz', type=float, default=40.0, metavar='HZ',
@@ -53,6 +56,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 RATE_RANGE = (0.001, 1000.0)
 #: Longest --delay, s.
 MAX_DELAY_S = 3600.0
+#: Most plays --loop N asks for.
+MAX_LOOPS = 1_000_000
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -64,6 +69,10 @@ def _check(args: argparse.Namespace) -> None:
         raise ConfigError(msg)
     if not (math.isfinite(args.delay) and 0 <= args.delay <= MAX_DELAY_S):
         msg = f'--delay must be in [0, {MAX_DELAY_S:g}] seconds (got {args.delay})'
+        raise ConfigError(msg)
+    if args.loop is not None and not 0 <= args.loop <= MAX_LOOPS:
+        msg = (f'--loop N must be a number of plays in [1, {MAX_LOOPS}], or none (or 0) for '
+               f'until stopped (got {args.loop})')
         raise ConfigError(msg)
     if args.wait_for_subscribers < 0:
         msg = f'--wait-for-subscribers must be >= 0 (got {args.wait_for_subscribers})'
@@ -221,11 +230,13 @@ def run(args: argparse.Namespace) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('bearing_monitor_player')
     player = _Player(node, topics, args, stop, names)
+    plays = 0
     try:
         player.wait()
         while not stop['flag']:
             player.play_once(bag, topics, first)
-            if not args.loop:
+            plays += 1
+            if args.loop is None or plays == args.loop:
                 break
         # Reliable writers hand the last samples over before the node goes away.
         for pub in player.publishers.values():
@@ -235,5 +246,6 @@ def run(args: argparse.Namespace) -> int:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-    print(f'play: published {player.sent} messages from {bag.path}', file=sys.stderr)
+    print(f'play: published {player.sent} messages from {bag.path} ({plays} play(s))',
+          file=sys.stderr)
     return 0

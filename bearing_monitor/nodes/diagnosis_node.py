@@ -14,7 +14,10 @@ window arrived for ``data_timeout_s``, and the input status.
 With ``speed_source`` ``float64`` or ``joint_state`` it also subscribes to
 ``speed_topic`` (best effort, so any publisher matches) and diagnoses each
 window at the shaft speed measured while it was recorded
-(:mod:`bearing_monitor.stages.speed`).
+(:mod:`bearing_monitor.stages.speed`). The health node's ``bearing/health``
+rows, when it runs, are added to each bearing's status (``health_index``,
+``health_rul_s``, ``health_rul_low_s``, ``health_rul_high_s``,
+``health_onset_s``).
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from bearing_monitor.stages.diagnosis import DiagnosisSettings, DiagnosisStage
 from bearing_monitor.stages.status import StatusReport, default_hardware_id
 from bearing_monitor.wire import topics
 from bearing_monitor.wire.arrays import decode_band, decode_spectrum
+from bearing_monitor.wire.health import decode_health
 from bearing_monitor.wire.payloads import decode_json, decode_rig
 from bearing_monitor.wire.speed import decode_float64_speed, decode_joint_speed
 
@@ -76,6 +80,11 @@ class DiagnosisNode(Node):
                                          lambda m: self.stage.set_rig(decode_rig(m))),
                                  msgs.latched_qos())
         self._subscribe_speed(settings)
+        # the health node's rows go into the bearings' statuses as key/values
+        self.create_subscription(Float32MultiArray, topics.HEALTH, guarded(
+            self, self.stage.errors, topics.HEALTH,
+            lambda m: self.stage.set_health(decode_health(m).as_dict(), time.monotonic())),
+            msgs.accel_qos(10))
         self.create_timer(settings.diagnostics_period_s, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 

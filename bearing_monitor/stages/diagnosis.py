@@ -199,6 +199,8 @@ def diagnose_rig_window(analysis: WindowAnalysis, rig: RigInfo, *,
     return diagnose_bearings(analysis, bearings, shaft_hz=f_r, config=config)
 
 
+#: A bearing/health row older than this is not shown in the bearing's status, s.
+HEALTH_MAX_AGE_S = 30.0
 #: Largest relative difference between the rig's and the stream's sample rate.
 RATE_TOLERANCE = 1e-3
 
@@ -286,6 +288,12 @@ class DiagnosisStage:
         self._mismatch_at = -math.inf
         self.speed = self._speed_track(settings)
         self.window_speed: WindowSpeed | None = None
+        #: The health node's latest row per bearing (bearing/health) and when it came, s.
+        self.health: dict[str, tuple[float, dict[str, float]]] = {}
+        #: Windows never received (a window_seq skipped: load or transport) and when, s.
+        self.missed_windows = 0
+        self._missed_at = -math.inf
+        self._last_seq: int | None = None
 
     @staticmethod
     def _speed_track(settings: DiagnosisSettings) -> SpeedTrack | None:
@@ -293,6 +301,11 @@ class DiagnosisStage:
             return None
         return SpeedTrack(tolerance=settings.speed_change_tolerance,
                           timeout_s=settings.speed_timeout_s)
+
+    def set_health(self, rows: dict[str, dict[str, float]], now: float) -> None:
+        """One ``bearing/health`` message (``HealthBlock.as_dict()``) received at ``now``."""
+        for bearing, row in rows.items():
+            self.health[bearing] = (now, row)
 
     def set_speed(self, shaft_hz: float, now: float) -> None:
         """One sample of the speed topic (Hz, checked), received at ``now`` (s)."""
@@ -334,6 +347,12 @@ class DiagnosisStage:
         disagree = rig_stream_mismatch(analysis, self.rig)
         if disagree:
             self.mismatch, self._mismatch_at = next(iter(disagree.values())), now
+        if self._last_seq is not None and window_seq > self._last_seq + 1:
+            # window_seq runs on across restarts of the stream; a lower one is a new
+            # envelope node, not a loss
+            self.missed_windows += window_seq - self._last_seq - 1
+            self._missed_at = now
+        self._last_seq = window_seq
         results = self._window_results(analysis, now)
         rows, decisions = [], {}
         for bearing, bw in results.items():
@@ -382,6 +401,13 @@ class DiagnosisStage:
                 'severity_zone': dec.iso_zone, 'velocity_rms_mm_s': dec.velocity_rms_mm_s,
                 'band_hz': list(dec.band_hz), 'sensor_status': dec.sensor_status,
                 'window_seq': dec.window_seq})
+        health = self.health.get(bearing)
+        if health is not None and now - health[0] <= HEALTH_MAX_AGE_S:
+            # the health node's condition of this bearing, beside the diagnosis
+            values.update({f'health_{k}' if not k.startswith('health') else k: v
+                           for k, v in health[1].items()
+                           if k in ('health_index', 'rul_s', 'rul_low_s', 'rul_high_s',
+                                    'onset_s')})
         hw = f'{self.settings.hardware_id or "rig"}/{bearing}'
         task = f'{bearing} bearing'
         if dec is None or quiet > self.settings.data_timeout_s:
@@ -400,17 +426,21 @@ class DiagnosisStage:
         hold = self.settings.warn_hold_s
         recent_gap = now - self.join.last_incomplete_at < hold
         recent_mismatch = now - self._mismatch_at < hold
+        recent_miss = now - self._missed_at < hold
         level = Level.WARN if self.errors.recent(now) or recent_gap or recent_mismatch \
-            else Level.OK
+            or recent_miss else Level.OK
         if self.errors.total:
             text = f'{self.errors.total} malformed messages'
         else:
             text = f'{self.windows} windows diagnosed'
         if recent_gap:
             text += f'; {self.join.incomplete} incomplete windows'
+        if recent_miss:
+            text += f'; {self.missed_windows} windows missed (never received)'
         if recent_mismatch:
             text += f'; rig and stream disagree: {self.mismatch}'
         values['rig_stream_mismatch'] = self.mismatch
+        values['missed_windows'] = self.missed_windows
         values['speed_source'] = self.settings.speed_source
         if self.window_speed is not None:
             values['window_shaft_hz'] = self.window_speed.shaft_hz or math.nan

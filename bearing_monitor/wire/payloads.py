@@ -46,15 +46,30 @@ def encode_json(payload: Mapping[str, Any]) -> str:
     return json.dumps(payload, allow_nan=True, sort_keys=True)
 
 
+#: Largest JSON message accepted, characters: a rig of MAX_RIG_BEARINGS bearings with
+#: geometries is under 20 kB, a window status of 256 channels under 100 kB.
+MAX_JSON_CHARS = 1 << 20
+
+
 def decode_json(msg: StringLike, topic: str) -> dict[str, Any]:
-    """Parse a ``std_msgs/String`` holding one JSON object."""
+    """Parse a ``std_msgs/String`` holding one JSON object (at most :data:`MAX_JSON_CHARS`)."""
     try:
         text = msg.data
     except AttributeError:
         err = f'{topic}: not a std_msgs/String'
         raise InputError(err) from None
+    if not isinstance(text, str):
+        err = f'{topic}: data must be a string (got {type(text).__name__})'
+        raise InputError(err)
+    if len(text) > MAX_JSON_CHARS:
+        err = (f'{topic}: a JSON message of {len(text)} characters, more than the '
+               f'{MAX_JSON_CHARS} accepted (wire.payloads.MAX_JSON_CHARS); refused unread')
+        raise InputError(err)
     try:
         value = json.loads(text)
+    except RecursionError:
+        err = f'{topic}: invalid JSON (nested too deeply)'
+        raise InputError(err) from None
     except (TypeError, ValueError) as exc:
         err = f'{topic}: invalid JSON ({exc})'
         raise InputError(err) from None

@@ -135,3 +135,39 @@ def test_every_block_twice_is_a_warn_not_silence(outer_race_run) -> None:
     status = env.status(1.0)
     assert status.level == Level.WARN and status.values['duplicate_blocks'] == 20
     assert 'and 20 duplicate blocks' in status.message
+
+
+def test_windows_never_received_are_a_warn_with_the_count(outer_race_run) -> None:
+    """Load that drops windows (issue 12: 16 % lost at 64x while OK) shows as WARN."""
+    blocks, rig, _ = outer_race_run
+    env = EnvelopeStage()
+    diag = DiagnosisStage(now=0.0)
+    diag.set_rig(RigInfo.from_dict(rig))
+    windows = [w for b in blocks for w in env.push(b, 0.0)]
+    kept = [w for w in windows if w.window.window_seq % 3 != 1]   # every third lost
+    for w in kept:
+        diag.diagnose(w.analysis, window_seq=w.window.window_seq, stamp_ns=w.window.stamp_ns,
+                      now=1.0)
+    status = diag.statuses(2.0)[-1]
+    lost = len(windows) - len(kept)
+    assert status.level == Level.WARN and status.values['missed_windows'] == lost
+    assert f'; {lost} windows missed (never received)' in status.message
+    assert diag.statuses(1.0 + 3.5)[-1].level == Level.OK
+
+
+def test_json_messages_are_bounded_before_parsing() -> None:
+    from types import SimpleNamespace as Obj
+
+    from bearing_monitor.errors import InputError
+    from bearing_monitor.wire.payloads import MAX_JSON_CHARS, decode_json, decode_rig
+
+    with pytest.raises(InputError, match=f'more than the {MAX_JSON_CHARS} accepted'):
+        decode_json(Obj(data=' ' * (MAX_JSON_CHARS + 1)), 'bearing/rig')
+    with pytest.raises(InputError, match='nested too deeply'):
+        decode_json(Obj(data='[' * 100_000 + ']' * 100_000), 'bearing/rig')
+    big = {'shaft_hz': 25.0, 'channels': ['s1'], 'bearings': {
+        f'b{i}': {'preset': '6206', 'channels': ['s1']} for i in range(65)}}
+    import json
+
+    with pytest.raises(InputError, match='65 bearings, more than the 64'):
+        decode_rig(Obj(data=json.dumps(big)))

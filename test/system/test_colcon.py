@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import re
 import shutil
 import signal
 import subprocess
@@ -22,7 +23,8 @@ BIN = pathlib.Path(sys.executable).parent
 COLCON = str(BIN / 'colcon')
 
 def _copy_repo(dst: pathlib.Path) -> None:
-    keep = ['bearing_monitor', 'config', 'resource', 'package.xml', 'setup.py', 'setup.cfg']
+    keep = ['bearing_monitor', 'config', 'launch', 'rosdep', 'resource', 'package.xml',
+            'setup.py', 'setup.cfg', 'LICENSE']
     dst.mkdir(parents=True)
     for name in keep:
         src = REPO / name
@@ -56,13 +58,17 @@ def test_install_tree_has_nodes_configs_and_marker(workspace: pathlib.Path) -> N
     prefix = workspace / 'install' / 'bearing_monitor'
     lib = prefix / 'lib' / 'bearing_monitor'
     assert sorted(p.name for p in lib.iterdir()) == [
-        'bearing-monitor', 'diagnosis_node', 'envelope_node', 'monitor', 'simulator_node']
+        'bearing-monitor', 'diagnosis_node', 'envelope_node', 'health_node', 'imu_adapter',
+        'monitor', 'simulator_node']
     share = prefix / 'share'
     assert (share / 'ament_index' / 'resource_index' / 'packages' / 'bearing_monitor').is_file()
-    assert (share / 'bearing_monitor' / 'package.xml').is_file()
-    configs = {p.name for p in (share / 'bearing_monitor' / 'config').iterdir()}
-    assert {'simulator.yaml', 'envelope.yaml', 'diagnosis.yaml', 'paper_rig.yaml',
-            'cwru_rig.yaml'} <= configs
+    pkg = share / 'bearing_monitor'
+    assert (pkg / 'package.xml').is_file() and (pkg / 'LICENSE').is_file()
+    configs = {p.name for p in (pkg / 'config').iterdir()}
+    assert {p.name for p in (REPO / 'config').iterdir()} == configs
+    assert {p.name for p in (pkg / 'launch').iterdir()} == {'rig.launch.xml',
+                                                            'fleet.launch.xml'}
+    assert (pkg / 'rosdep' / 'bearing_monitor.yaml').is_file()
 
 
 @pytest.mark.timeout(120)
@@ -92,3 +98,29 @@ def test_node_starts_from_install(workspace: pathlib.Path, ros_domain: int) -> N
         proc.send_signal(signal.SIGINT)
         rc = proc.wait(timeout=20)
     assert rc == 0
+
+
+def _readme_snippet() -> str:
+    text = (REPO / 'README.md').read_text()
+    match = re.search(r'<!-- colcon-snippet -->\n```bash\n(.*?)\n```', text, re.S)
+    assert match, 'README.md lost its <!-- colcon-snippet --> block'
+    return match.group(1)
+
+
+@pytest.mark.timeout(400)
+def test_readme_colcon_snippet_runs_verbatim(tmp_path: pathlib.Path, ros_domain: int) -> None:
+    """The README's block, as a user pastes it at the root of a clone: build, source
+    install/setup.bash (colcon-bash), run the installed demo (live nodes, real topics)."""
+    clone = tmp_path / 'bearing_monitor'
+    _copy_repo(clone)
+    env = dict(os.environ, PATH=f'{BIN}{os.pathsep}{os.environ.get("PATH", "")}',
+               PYTHONUNBUFFERED='1')
+    env.pop('PYTHONPATH', None)
+    # errexit as a careful user has it; setup.bash (like ROS's own) is not nounset-clean
+    run = subprocess.run(['bash', '-e', '-c', _readme_snippet()], cwd=clone,
+                         env=env, capture_output=True, text=True, timeout=380)
+    out = run.stdout + run.stderr
+    assert run.returncode == 0, out[-4000:]
+    assert (clone / 'ws' / 'install' / 'setup.bash').is_file()
+    assert 'front bearing: detected outer_race' in run.stdout, out[-3000:]
+    assert '-> correct' in run.stdout

@@ -130,7 +130,8 @@ class Simulator:
         freq = self._slipped()
         bearings = {}
         for side in ('front', 'rear'):
-            d = self.defect_at(side, self.samples_generated)
+            # the defect the next sample meets (a growing one is resized every _GROWTH_STEP)
+            d = self.defect_at(side, self.samples_generated // _GROWTH_STEP * _GROWTH_STEP)
             fault = {'outer_race': freq['bpfo_hz'], 'inner_race': freq['bpfi_hz'],
                      'ball': 2.0 * freq['bsf_hz']}.get(d.kind) if d.active else None
             bearings[side] = {

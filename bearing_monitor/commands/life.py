@@ -1,0 +1,273 @@
+"""``bearing-monitor demo --life``: a bearing from healthy to failure, watched live.
+
+The front defect grows (exponential law) from a quarter of ``--time-to-failure``
+(simulated seconds) until it reaches its failure size then, at SPEEDUP times
+real time (default 10: the four nodes share one executor, and this machine
+loses blocks above about 15x); the health node runs beside the envelope and
+diagnosis nodes, with the failure level calibrated on the simulated bearing.
+A progress line every 5 % of the life shows the health index, onset, RUL and
+its interval against the true remaining life; the summary gives the onset
+against the failure time and the share of degraded-stage rows whose 90 %
+interval held the true RUL. With ``--json`` the last line is ``{"onset_s",
+"initiation_s", "failure_s", "rows", "degraded_rows", "coverage_degraded",
+"coverage_after_onset", "final_level", "diagnosis"}``. Exit code 0 when the
+onset came before the failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from typing import Any
+
+from bearing_monitor.commands.options import namespace_of
+from bearing_monitor.core.vocabulary import Level
+
+#: Largest simulator seed (the simulator node's ``seed`` parameter range).
+SEED_MAX = 2**31 - 1
+
+
+def spin_for(executor: Any, seconds: float) -> None:
+    """Spin ``executor`` for ``seconds`` (wall clock)."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+
+
+#: Front defect length at failure for --life, m (the index of the contact model's
+#: 10-1000 Hz band rises steadily up to about 1 mm; docs/prognostics.md section 10).
+LIFE_FAILURE_LENGTH_M = 1.0e-3
+#: Growing defect length at initiation over its failure length.
+LIFE_INITIAL_FRACTION = 0.05
+
+
+def add_life_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ``--life`` options of ``bearing-monitor demo``."""
+    parser.add_argument('--life', type=float, nargs='?', const=10.0, default=None,
+                        metavar='SPEEDUP',
+                        help='run the front bearing from healthy to failure at SPEEDUP times '
+                             'real time (default 10, 1..100), with the health node')
+    parser.add_argument('--time-to-failure', type=float, default=1200.0, metavar='S',
+                        help='--life: simulated seconds from new to failure (default 1200, '
+                             '120..86400); the defect appears at a quarter of it')
+
+
+def _check_life(args: argparse.Namespace) -> None:
+    from bearing_monitor.errors import InputError
+
+    if not (math.isfinite(args.life) and 1.0 <= args.life <= 100.0):
+        msg = f'--life speed-up must be in [1, 100] (got {args.life!r})'
+        raise InputError(msg)
+    if not (math.isfinite(args.time_to_failure) and 120.0 <= args.time_to_failure <= 86400.0):
+        msg = f'--time-to-failure must be in [120, 86400] s (got {args.time_to_failure!r})'
+        raise InputError(msg)
+    if args.fault == 'none' or args.model != 'contact':
+        msg = ('--life grows a front defect in the contact model: use a --fault other than none '
+               'and --model contact')
+        raise InputError(msg)
+    if not 0 <= args.seed <= SEED_MAX:
+        msg = f'--seed must be in [0, {SEED_MAX}] (got {args.seed})'
+        raise InputError(msg)
+
+
+def _life_config(args: argparse.Namespace) -> dict[str, Any]:
+    """Simulator parameters of the life: a front defect growing to failure."""
+    ttf = float(args.time_to_failure)
+    return {'front_defect': args.fault, 'front_defect_length_m': LIFE_FAILURE_LENGTH_M,
+            'defect_growth': 'exponential', 'defect_initiation_s': 0.25 * ttf,
+            'time_to_failure_s': ttf, 'initial_defect_fraction': LIFE_INITIAL_FRACTION,
+            'seed': int(args.seed)}
+
+
+def life_failure_level(config: dict[str, Any], seconds: float = 4.0) -> float:
+    """The health index of the simulated bearing at its failure size (the failure setting).
+
+    The failure of a health tracker is a level of its index, a user setting
+    calibrated on the machine (docs/prognostics.md section 5): here, the mean
+    over the front channels of ln(10-1000 Hz RMS at the failure-size defect /
+    healthy), from ``seconds`` of the core simulator in 1 s windows.
+    """
+    import numpy as np
+
+    from bearing_monitor.core.health.indicators import INDICATORS, compute_indicators
+    from bearing_monitor.core.physics.simulator import Simulator, SimulatorConfig
+
+    base = {k: v for k, v in config.items() if not k.startswith(('defect_', 'time_to',
+                                                                 'initial_'))}
+    col = INDICATORS.index('lowband_g')
+    out = []
+    for kw in ({**base, 'front_defect': 'none'}, base):
+        sim = Simulator(SimulatorConfig(**kw))
+        n = int(sim.sample_rate_hz)
+        x = sim.generate(int(seconds) * n)[:2].reshape(2, -1, n).transpose(1, 0, 2)
+        v = compute_indicators(x, fs_hz=sim.sample_rate_hz)[..., col]
+        out.append(np.median(np.log(v), axis=0))
+    return float(np.max(out[1] - out[0]))
+
+
+def _life_health_params(ttf: float, failure_level: float) -> list[Any]:
+    """The health node's parameters for a life of ``ttf`` simulated seconds."""
+    from rclpy.parameter import Parameter
+
+    return [Parameter('baseline_s', value=0.1 * ttf), Parameter('baseline_bin_s', value=5.0),
+            Parameter('smoothing_s', value=ttf / 60.0), Parameter('persist_s', value=ttf / 120.0),
+            Parameter('failure_level', value=failure_level),
+            Parameter('row_period_s', value=max(1.0, ttf / 600.0)),
+            Parameter('data_timeout_s', value=60.0)]
+
+
+class _LifeProbe:
+    """Health rows of the front bearing with the true RUL at their stamps; the diagnosis."""
+
+    def __init__(self, node: Any) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from std_msgs.msg import Float32MultiArray, String
+
+        from bearing_monitor import msgs
+        from bearing_monitor.wire import topics
+
+        self.truth: Any = None
+        self.rows: list[dict[str, float]] = []
+        #: (blocks lost, windows cut, rows stored) by the health node
+        self.lost = (0, 0, 0)
+        self.diagnosis = 'none'
+        node.create_subscription(String, topics.TRUTH, self._on_truth, 10)
+        node.create_subscription(Float32MultiArray, topics.HEALTH, self._on_health,
+                                 msgs.accel_qos(100))
+        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 10)
+
+    def _on_truth(self, m: Any) -> None:
+        from bearing_monitor.wire.payloads import decode_truth, life_truth
+
+        self.truth = life_truth(decode_truth(m))
+
+    def _on_health(self, m: Any) -> None:
+        from bearing_monitor.wire.health import decode_health
+
+        block = decode_health(m)
+        row = block.as_dict().get('front')
+        if row is None or self.truth is None:
+            return
+        left = self.truth.remaining_at(block.stamp_ns)
+        self.rows.append({**row, 'true_rul_s': left,
+                          'sim_s': self.truth.time_to_failure_s - left})
+
+    def _on_diag(self, m: Any) -> None:
+        for s in m.status:
+            if s.name.endswith(': front bearing'):
+                values = {kv.key: kv.value for kv in s.values}
+                self.diagnosis = values.get('fault', self.diagnosis)
+
+
+def _fmt_life(v: float) -> str:
+    return '-' if not math.isfinite(v) else f'{v:.0f} s'
+
+
+def _life_line(probe: _LifeProbe, ttf: float) -> str:
+    if not probe.rows:
+        return 'waiting for health rows'
+    r = probe.rows[-1]
+    state = ('learning', 'tracking', 'degrading')[int(r['state'])]
+    onset = f'onset {r["onset_s"]:.0f} s' if math.isfinite(r['onset_s']) else 'no onset'
+    return (f't={r["sim_s"]:6.0f} s ({100.0 * r["sim_s"] / ttf:3.0f} %)  front '
+            f'{Level(int(r["level"])).name:5s} {state:9s} index {r["health_index"]:5.2f}, '
+            f'{onset}, RUL {_fmt_life(r["rul_s"])} [{_fmt_life(r["rul_low_s"])}, '
+            f'{_fmt_life(r["rul_high_s"])}], true {r["true_rul_s"]:.0f} s; diagnosis '
+            f'{probe.diagnosis}')
+
+
+def run_life(args: argparse.Namespace) -> int:
+    """``demo --life``: a bearing from healthy to failure, with the health node."""
+    _check_life(args)
+    ns = namespace_of(args) or '/'
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+    from bearing_monitor.nodes.envelope_node import EnvelopeNode
+    from bearing_monitor.nodes.health_node import HealthNode
+    from bearing_monitor.nodes.simulator_node import SimulatorNode
+
+    out = sys.stderr if args.json else sys.stdout
+    config = _life_config(args)
+    ttf = float(args.time_to_failure)
+    level = life_failure_level(config)
+    print(f'demo --life: front {args.fault} grows from {0.25 * ttf:.0f} s to failure at '
+          f'{ttf:.0f} s (simulated), {args.life:g}x real time; failure level of the health '
+          f'index calibrated on the simulated bearing: {level:.2f}', file=out, flush=True)
+    rclpy.init(args=[])
+    executor = SingleThreadedExecutor()
+    nodes: list[Any] = []
+    try:
+        sim = SimulatorNode(namespace=ns, parameter_overrides=[
+            *(Parameter(k, value=v) for k, v in config.items()),
+            Parameter('speedup', value=float(args.life)),
+            Parameter('wait_for_subscribers', value=2)])  # envelope and health nodes
+        nodes += [sim, EnvelopeNode(namespace=ns), DiagnosisNode(namespace=ns),
+                  HealthNode(namespace=ns,
+                             parameter_overrides=_life_health_params(ttf, level)),
+                  rclpy.create_node('bearing_monitor_demo', namespace=ns)]
+        probe = _LifeProbe(nodes[-1])
+        for node in nodes:
+            executor.add_node(node)
+        _stream_life(executor, sim, probe, ttf, out)
+        counters = nodes[3].stage.counters
+        probe.lost = (counters.lost_blocks, counters.windows, nodes[3].stage.rows_written)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print('demo: interrupted', file=sys.stderr)
+        return 130
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return _life_report(args, probe, ttf, out)
+
+
+def _stream_life(executor: Any, sim: Any, probe: _LifeProbe, ttf: float, out: Any) -> None:
+    """Spin until the life is simulated (plus 2 %), a progress line every 5 % of it."""
+    fs = sim.rig().sample_rate_hz or 1.0
+    block = sim.get_parameter('block_samples').value
+    end = 1.02 * ttf
+    next_line = 0.05 * ttf
+    while sim.blocks_published * block / fs < end:
+        executor.spin_once(timeout_sec=0.05)
+        if sim.blocks_published * block / fs >= next_line:
+            next_line += 0.05 * ttf
+            print(f'  {_life_line(probe, ttf)}', file=out, flush=True)
+    spin_for(executor, 1.0)
+
+
+def _life_report(args: argparse.Namespace, probe: _LifeProbe, ttf: float, out: Any) -> int:
+    initiation = 0.25 * ttf
+    rows = [r for r in probe.rows if r['sim_s'] <= ttf]
+    onset = next((r['sim_s'] for r in rows if math.isfinite(r['onset_s'])), None)
+
+    def held(r: dict[str, float]) -> bool:
+        return r['rul_low_s'] <= r['true_rul_s'] <= r['rul_high_s']
+
+    degraded = [r for r in rows if r['sim_s'] >= initiation and math.isfinite(r['rul_s'])]
+    after = [r for r in degraded if onset is not None and r['sim_s'] >= onset]
+    cover = sum(map(held, degraded)) / len(degraded) if degraded else math.nan
+    cover_on = sum(map(held, after)) / len(after) if after else math.nan
+    final = Level(int(rows[-1]['level'])).name if rows else Level.STALE.name
+    onset_txt = f'{onset:.0f} s ({100.0 * onset / ttf:.0f} % of life)' if onset is not None \
+        else 'none'
+    print(f'life: defect from {initiation:.0f} s, failure at {ttf:.0f} s; onset {onset_txt}; '
+          f'{len(rows)} health rows, {len(degraded)} in the degraded stage: the 90 % RUL '
+          f'interval held the true RUL in {100.0 * cover:.0f} % of them '
+          f'({100.0 * cover_on:.0f} % of the {len(after)} after onset); final level {final}, '
+          f'diagnosis {probe.diagnosis}; the health node cut {probe.lost[1]} windows, stored '
+          f'{probe.lost[2]} rows, lost {probe.lost[0]} blocks', file=out)
+    if args.json:
+        print(json.dumps({
+            'onset_s': onset, 'initiation_s': initiation, 'failure_s': ttf, 'rows': len(rows),
+            'degraded_rows': len(degraded),
+            'coverage_degraded': None if not degraded else cover,
+            'coverage_after_onset': None if not after else cover_on,
+            'final_level': final, 'diagnosis': probe.diagnosis}))
+    return 0 if onset is not None and onset < ttf else 1

@@ -1,0 +1,428 @@
+"""A bearing's life from files: what ``bearing-monitor trend PATH`` reads and computes.
+
+Sources (:func:`run_trend`):
+
+* a folder of PRONOSTIA ``acc_NNNNN.csv`` files (``temp_*.csv`` ignored), time
+  from each file's hour/minute/second/microsecond columns
+  (:func:`~bearing_monitor.core.health.snapshots.read_csv_folder`);
+* a ``.npz`` of the shared layout (``acc_mg``, ``t_s``, ...:
+  :func:`~bearing_monitor.core.health.snapshots.read_npz`);
+* a folder of files ``analyze`` reads (IMS text files, ``.mat``, ``.csv``,
+  ``.wav``, ``.npy``, ``.npz``), one snapshot per file, all of one format, rate
+  and channel list, time from the file names (``2004.02.12.10.32.39`` as the
+  IMS data, ``20040212T103239`` or ``2004-02-12_10-32-39``);
+* a bag: its accel blocks through the health node's stage
+  (:class:`~bearing_monitor.stages.health.HealthStage`), so the answer is
+  the one the node gives on its replay.
+
+Each bearing of the source (one, named ``bearing``, for a PRONOSTIA or
+single-bearing source) gets its indicators and a
+:class:`~bearing_monitor.core.health.tracker.HealthTracker`; times count from
+the first snapshot.
+"""
+
+from __future__ import annotations
+
+import calendar
+import dataclasses
+import itertools
+import math
+import pathlib
+import re
+import zipfile
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from bearing_monitor.bag.stream import read_stream
+from bearing_monitor.core.health.indicators import IndicatorTable
+from bearing_monitor.core.health.prior import PrognosticsPrior, load_prior
+from bearing_monitor.core.health.snapshots import Snapshots, read_csv_folder, read_npz
+from bearing_monitor.core.health.tracker import HealthState, TrackerConfig
+from bearing_monitor.core.health.trend import trend
+from bearing_monitor.core.physics.bearing import BearingGeometry, bearing_preset, resolve_bearing
+from bearing_monitor.core.stream.blocks import RigInfo
+from bearing_monitor.errors import InputError
+from bearing_monitor.io.recording import EXTENSIONS, load_recording
+from bearing_monitor.offline.bag_analysis import is_bag
+from bearing_monitor.stages.health import GRAVITY_M_S2, HealthSettings, HealthStage
+
+__all__ = ['BearingTrend', 'TrendRun', 'name_time_s', 'read_source', 'run_trend', 'trend_runs']
+
+Progress = Callable[[str], None]
+_ACC = re.compile(r'^acc_\d+\.csv$', re.IGNORECASE)
+_TEMP = re.compile(r'^temp_\d+\.csv$', re.IGNORECASE)
+#: File names that say when a snapshot was taken (UTC, to the second or finer).
+_TIME_NAMES = (
+    re.compile(r'(\d{4})\.(\d{2})\.(\d{2})\.(\d{2})\.(\d{2})\.(\d{2})'),       # IMS
+    re.compile(r'(\d{4})(\d{2})(\d{2})T(\d{2})(\d{2})(\d{2}(?:\.\d+)?)'),
+    re.compile(r'(\d{4})-(\d{2})-(\d{2})[T_ ](\d{2})[-:](\d{2})[-:](\d{2}(?:\.\d+)?)'),
+)
+#: Sample rate of the IMS bearing data, Hz (NASA prognostics repository).
+IMS_FS_HZ = 20000.0
+
+
+@dataclass(frozen=True)
+class BearingTrend:
+    """One bearing over the record.
+
+    Attributes
+    ----------
+    name : str
+    channels : tuple of str
+    geometry : BearingGeometry or None
+        Used for the fault-line indicators (None: unknown, lines NaN).
+    table : IndicatorTable
+        Indicators per snapshot; ``t_s`` from the first snapshot, s.
+    states : tuple of HealthState
+        The tracker after each snapshot (same times).
+    """
+
+    name: str
+    channels: tuple[str, ...]
+    geometry: BearingGeometry | None
+    table: IndicatorTable
+    states: tuple[HealthState, ...]
+
+
+@dataclass(frozen=True)
+class TrendRun:
+    """Every bearing of a source through the prognostics chain.
+
+    Attributes
+    ----------
+    source : str
+    kind : str
+        What the source was (``'PRONOSTIA acc_*.csv folder'``, ``'bag'`` ...).
+    bearings : dict
+        ``{name: BearingTrend}``.
+    file_ids : ndarray of int
+        Per snapshot: its ``acc_NNNNN.csv`` number (PRONOSTIA sources), else its index.
+    notes : tuple of str
+        What the input showed on the way (refused windows, stream restarts).
+    """
+
+    source: str
+    kind: str
+    bearings: dict[str, BearingTrend]
+    file_ids: npt.NDArray[np.int64]
+    notes: tuple[str, ...] = ()
+
+    @property
+    def snapshots(self) -> int:
+        """Snapshots (rows) per bearing."""
+        return max((len(b.states) for b in self.bearings.values()), default=0)
+
+    @property
+    def span_s(self) -> float:
+        """Time from the first to the last snapshot, s."""
+        t = [float(b.table.t_s[-1]) for b in self.bearings.values() if len(b.table)]
+        return max(t, default=0.0)
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The ``trend --json`` object (issue 13's contract)."""
+        return {'bearings': {n: _final(b) for n, b in self.bearings.items()},
+                'snapshots': self.snapshots, 'span_s': self.span_s}
+
+
+def _opt(v: float | None) -> float | None:
+    return None if v is None or not math.isfinite(v) else float(v)
+
+
+def _final(b: BearingTrend) -> dict[str, Any]:
+    s = b.states[-1]
+    best = s.best_rul()
+    t0 = float(b.table.t_s[0]) if len(b.table) else 0.0
+    return {'onset_s': None if s.onset_s is None else float(s.onset_s - t0),
+            'health': _opt(s.health_index), 'rul_s': _opt(best[0]) if best else None,
+            'rul_low_s': _opt(best[1]) if best else None,
+            'rul_high_s': _opt(best[2]) if best else None, 'level': s.level}
+
+
+def name_time_s(name: str) -> float | None:
+    """Seconds since 1970 (UTC) a file name states, or None (see the module docstring)."""
+    for pattern in _TIME_NAMES:
+        m = pattern.search(name)
+        if m is None:
+            continue
+        y, mo, d, h, mi = (int(v) for v in m.groups()[:5])
+        sec = float(m.group(6))
+        try:
+            whole = calendar.timegm((y, mo, d, h, mi, 0, 0, 0, 0))
+        except (ValueError, OverflowError):
+            return None
+        if not (1 <= mo <= 12 and 1 <= d <= 31 and h < 24 and mi < 60 and sec < 61):
+            return None
+        return whole + sec
+    return None
+
+
+@dataclass(frozen=True)
+class _Source:
+    """Snapshots and their bearings (channel groups and geometries)."""
+
+    snapshots: Snapshots
+    kind: str
+    bearings: dict[str, tuple[tuple[str, ...], BearingGeometry | None]]
+
+
+def _recording_kind(p: pathlib.Path) -> str | None:
+    ext = p.suffix.lower()
+    if ext in EXTENSIONS or ext == '':
+        return ext or 'text'
+    if re.fullmatch(r'\.\d+', ext):
+        return 'text'
+    return None
+
+
+def _folder(p: pathlib.Path, *, fs_hz: float | None, rpm: float | None,
+            override: BearingGeometry | None, progress: Progress | None) -> _Source:
+    try:
+        entries = sorted(e for e in p.iterdir() if e.is_file() and not e.name.startswith('.'))
+    except OSError as exc:
+        msg = f'{p}: cannot list the folder ({exc.strerror or exc})'
+        raise InputError(msg) from None
+    acc = [e for e in entries if _ACC.match(e.name)]
+    others = [e for e in entries if not _ACC.match(e.name) and not _TEMP.match(e.name)
+              and _recording_kind(e) is not None]
+    if acc and others:
+        msg = (f'{p}: a folder mixing formats: {len(acc)} PRONOSTIA acc_*.csv files and '
+               f'{len(others)} other recording files (e.g. {others[0].name}); keep one kind')
+        raise InputError(msg)
+    if acc:
+        snaps = read_csv_folder(p, rpm=rpm, progress=progress)
+        geometry = override or bearing_preset('PRONOSTIA')
+        return _Source(snaps, 'PRONOSTIA acc_*.csv folder',
+                       {'bearing': (snaps.channels, geometry)})
+    if not others:
+        msg = (f'{p}: no snapshot files (acc_NNNNN.csv, IMS text files or recording files '
+               'named by time), and not a bag')
+        raise InputError(msg)
+    return _file_folder(p, others, fs_hz=fs_hz, rpm=rpm, override=override, progress=progress)
+
+
+def _file_folder(p: pathlib.Path, files: Sequence[pathlib.Path], *, fs_hz: float | None,
+                 rpm: float | None, override: BearingGeometry | None,
+                 progress: Progress | None) -> _Source:
+    """One snapshot per file, time from the file names."""
+    kinds = sorted({str(_recording_kind(f)) for f in files})
+    if len(kinds) > 1:
+        msg = f'{p}: a folder mixing formats ({", ".join(kinds)}); keep one kind of file'
+        raise InputError(msg)
+    timed = []
+    for f in files:
+        t = name_time_s(f.name)
+        if t is None:
+            msg = (f'{f}: cannot tell when this snapshot was taken: name the files by time '
+                   '(2004.02.12.10.32.39 as the IMS data, or 20040212T103239)')
+            raise InputError(msg)
+        timed.append((t, f))
+    timed.sort()
+    for (t0, f0), (t1, f1) in itertools.pairwise(timed):
+        if t1 == t0:
+            msg = f'{f1}: same time as {f0.name} (duplicate snapshot)'
+            raise InputError(msg)
+    ims = kinds == ['text'] and fs_hz is None and all(
+        _TIME_NAMES[0].fullmatch(f.name) for _, f in timed)
+    fs = IMS_FS_HZ if ims else fs_hz
+    first = load_recording(timed[0][1], fs_hz=fs, rpm=rpm)
+    x = np.empty((len(timed), *first.data.shape))
+    for i, (_, f) in enumerate(timed):
+        rec = first if i == 0 else load_recording(f, fs_hz=fs, rpm=rpm)
+        what = (f'{rec.data.shape[0]} channels {rec.channel_names} at {rec.fs_hz:g} Hz, '
+                f'{rec.data.shape[1]} samples')
+        ref = (f'{first.data.shape[0]} channels {first.channel_names} at {first.fs_hz:g} Hz, '
+               f'{first.data.shape[1]} samples')
+        if what != ref or rec.units != first.units:
+            msg = f'{f}: {what} in {rec.units}, but {timed[0][1].name} has {ref} in {first.units}'
+            raise InputError(msg)
+        x[i] = rec.data / (GRAVITY_M_S2 if rec.units == 'm/s^2' else 1.0)
+        if progress is not None and (i + 1) % 200 == 0:
+            progress(f'read {i + 1}/{len(timed)} files')
+    times = np.array([v for v, _ in timed])
+    snaps = Snapshots(x, times - times[0], first.fs_hz, tuple(first.channel_names),
+                      np.arange(len(timed), dtype=np.int64),
+                      None if first.shaft_hz is None else 60.0 * first.shaft_hz, str(p))
+    bearings = {}
+    for name, spec in first.bearings.items():
+        geometry = override or _geometry(spec)
+        bearings[name] = (tuple(spec['channels']), geometry)
+    return _Source(snaps, f'folder of {len(timed)} {kinds[0]} files', bearings)
+
+
+def _geometry(spec: Mapping[str, Any]) -> BearingGeometry | None:
+    if spec.get('geometry'):
+        return resolve_bearing(None, spec['geometry'])
+    return bearing_preset(spec['preset']) if spec.get('preset') else None
+
+
+def read_source(path: str | pathlib.Path, *, fs_hz: float | None = None,
+                rpm: float | None = None, bearing: BearingGeometry | None = None,
+                progress: Progress | None = None) -> _Source | pathlib.Path:
+    """The snapshots of ``path`` (or the path itself for a bag, read by :func:`run_trend`).
+
+    Raises
+    ------
+    InputError
+        Anything the readers refuse, a folder mixing formats, a file that is
+        neither a folder, a shared-layout ``.npz`` nor a bag.
+    """
+    p = pathlib.Path(path)
+    if not p.exists():
+        msg = f'{p}: no such file or folder'
+        raise InputError(msg)
+    if is_bag(p):
+        return p
+    if p.is_dir():
+        return _folder(p, fs_hz=fs_hz, rpm=rpm, override=bearing, progress=progress)
+    if p.suffix.lower() == '.npz':
+        try:
+            with zipfile.ZipFile(p) as z:
+                shared = 'acc_mg.npy' in z.namelist()
+        except (OSError, zipfile.BadZipFile) as exc:
+            msg = f'{p}: not a readable npz file ({exc})'
+            raise InputError(msg) from None
+        if shared:
+            snaps = read_npz(p)
+            if rpm is not None:
+                snaps = dataclasses.replace(snaps, rpm=float(rpm))
+            return _Source(snaps, 'shared-layout npz',
+                           {'bearing': (snaps.channels, bearing or bearing_preset('PRONOSTIA'))})
+    msg = (f'{p}: one recording is one snapshot; trend needs a folder of snapshots, a '
+           'shared-layout .npz (acc_mg, t_s, ...) or a bag')
+    raise InputError(msg)
+
+
+def _snapshot_trends(src: _Source, tracker: TrackerConfig,
+                     prior: PrognosticsPrior) -> dict[str, BearingTrend]:
+    out = {}
+    s = src.snapshots
+    for name, (chans, geometry) in src.bearings.items():
+        idx = [s.channels.index(c) for c in chans]
+        sub = dataclasses.replace(s, x=s.x[:, idx], channels=tuple(chans))
+        res = trend(sub, bearing=geometry, tracker_config=tracker, prior=prior)
+        out[name] = BearingTrend(name, tuple(chans), geometry, res.table, res.states)
+    return out
+
+
+def _bag_rig(path: pathlib.Path, rig: RigInfo | None, channels: tuple[str, ...],
+             rpm: float | None, bearing: BearingGeometry | None) -> RigInfo:
+    if rig is None and bearing is None:
+        msg = (f'{path}: no rig metadata (no bearing/rig message): pass --bearing PRESET or '
+               '--geometry to trend its accel blocks')
+        raise InputError(msg)
+    bearings: dict[str, Any] = {'bearing': {'channels': channels}} if rig is None else {
+        n: dict(spec) for n, spec in rig.bearings.items()}
+    if bearing is not None:
+        for spec in bearings.values():
+            spec.pop('preset', None)
+            spec['geometry'] = {'n_balls': bearing.n_balls,
+                                'ball_diameter_m': bearing.ball_diameter_m,
+                                'pitch_diameter_m': bearing.pitch_diameter_m,
+                                'contact_angle_deg': math.degrees(bearing.contact_angle_rad),
+                                'name': bearing.name}
+    shaft = rpm / 60.0 if rpm is not None else (rig.shaft_hz if rig is not None else None)
+    return RigInfo(bearings=bearings, shaft_hz=shaft, channels=channels,
+                   units=rig.units if rig is not None else 'm/s^2', source=str(path))
+
+
+def _bag_trends(path: pathlib.Path, *, rpm: float | None, bearing: BearingGeometry | None,
+                tracker: TrackerConfig, prior: PrognosticsPrior,
+                progress: Progress | None) -> tuple[dict[str, BearingTrend], tuple[str, ...]]:
+    """A bag through the health node's stage (1 s windows, a row every 10 s of stream)."""
+    stream = read_stream(path, require_rig=False)
+    blocks = sorted(stream.blocks, key=lambda b: b.seq)
+    rig = _bag_rig(path, stream.rig, blocks[0].channel_names, rpm, bearing)
+    stage = HealthStage(tracker=tracker, settings=HealthSettings(), prior=prior)
+    stage.set_rig(rig)
+    rows: dict[str, list[Any]] = {n: [] for n in rig.bearings}
+    for i, block in enumerate(blocks):
+        for update in stage.push(block, 0.0):
+            for r in update.rows:
+                rows[r.bearing].append(r)
+        if progress is not None and (i + 1) % 1000 == 0:
+            progress(f'{i + 1}/{len(blocks)} blocks')
+    notes = [f'{stage.errors.total} window(s) refused: {stage.errors.last}'] \
+        if stage.errors.total else []
+    if stage.counters.restarts:
+        notes.append(f'{stage.counters.restarts} stream restart(s): '
+                     f'{stage.counters.last_restart}')
+    out = {}
+    for name, got in rows.items():
+        if not got:
+            msg = (f'{path}: no health row for bearing {name}: the bag holds less than one '
+                   f'{stage.stream.window_s:g} s window')
+            raise InputError(msg)
+        names = tuple(got[0].indicators)
+        t0 = got[0].state.t_s
+        t = np.array([r.state.t_s - t0 for r in got])
+        table = IndicatorTable(t, names, np.array([[r.indicators.get(k, math.nan)
+                                                    for k in names] for r in got]))
+        states = tuple(dataclasses.replace(
+            r.state, t_s=r.state.t_s - t0,
+            onset_s=None if r.state.onset_s is None else r.state.onset_s - t0) for r in got)
+        out[name] = BearingTrend(name, tuple(rig.bearings[name]['channels']),
+                                 rig.geometry(name), table, states)
+    return out, tuple(notes)
+
+
+def run_trend(path: str | pathlib.Path, *, fs_hz: float | None = None,
+              rpm: float | None = None, bearing: BearingGeometry | None = None,
+              tracker: TrackerConfig = TrackerConfig(), prior_path: str | None = None,
+              prior: PrognosticsPrior | None = None,
+              progress: Progress | None = None) -> TrendRun:
+    """Every bearing of ``path`` through the prognostics chain (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        A snapshot folder, a shared-layout ``.npz`` or a bag.
+    fs_hz : float, optional
+        Sample rate of text files, Hz (IMS-named files: 20 kHz).
+    rpm : float, optional
+        Shaft speed, rev/min (overrides the source's).
+    bearing : BearingGeometry, optional
+        Geometry of every bearing (overrides the source's; PRONOSTIA sources
+        default to the PRONOSTIA preset).
+    tracker : TrackerConfig
+        Baseline, index, onset and failure settings.
+    prior_path : str, optional
+        Prior file (default: the shipped one); ``prior`` takes precedence.
+    prior : PrognosticsPrior, optional
+        The prior itself.
+    progress : callable, optional
+        Called with a short text as long work advances.
+
+    Raises
+    ------
+    InputError
+        Unreadable or inconsistent input (one line naming the file).
+    """
+    if prior is None:
+        prior = load_prior(prior_path or None)
+    src = read_source(path, fs_hz=fs_hz, rpm=rpm, bearing=bearing, progress=progress)
+    if isinstance(src, pathlib.Path):
+        trends, notes = _bag_trends(src, rpm=rpm, bearing=bearing, tracker=tracker,
+                                    prior=prior, progress=progress)
+        n = max(len(b.states) for b in trends.values())
+        return TrendRun(str(src), 'bag', trends, np.arange(n, dtype=np.int64), notes)
+    if progress is not None:
+        progress(f'{len(src.snapshots)} snapshots read; computing indicators and trend')
+    return TrendRun(src.snapshots.source, src.kind, _snapshot_trends(src, tracker, prior),
+                    src.snapshots.file_ids)
+
+
+def trend_runs(paths: Sequence[str | pathlib.Path], *, fs_hz: float | None = None,
+               rpm: float | None = None, bearing: BearingGeometry | None = None,
+               progress: Progress | None = None) -> tuple[list[IndicatorTable], list[str]]:
+    """Indicator tables of run-to-failure records (one per bearing), for ``fit_prior``."""
+    tables, names = [], []
+    for path in paths:
+        run = run_trend(path, fs_hz=fs_hz, rpm=rpm, bearing=bearing, progress=progress)
+        for name, b in run.bearings.items():
+            tables.append(b.table)
+            names.append(pathlib.Path(path).name + ('' if name == 'bearing' else f'/{name}'))
+    return tables, names

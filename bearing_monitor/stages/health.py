@@ -1,0 +1,431 @@
+"""The health stage: accel blocks in, per-bearing condition, history rows and statuses out.
+
+What the health node does, without rclpy: cut the stream into windows
+(:class:`~bearing_monitor.core.stream.windows.WindowBuffer`), every
+``row_period_s`` of stream time compute each bearing's indicators on its own
+channels (:func:`~bearing_monitor.core.health.indicators.window_indicators`,
+in g), feed them to the bearing's
+:class:`~bearing_monitor.core.health.tracker.HealthTracker`, and store the
+row and the tracker state in the trend history in one transaction. A
+tracker starts from the database (:func:`~bearing_monitor.history.resume.
+resume_tracker`), so a restarted node continues its baseline and trend.
+
+Time is the window's stamp (the stream's clock: simulated time under
+``use_sim_time``, the sensor's otherwise). Bad input never stops the stage:
+a window whose time is not after the bearing's last row (a replayed bag, a
+publisher restarted with older stamps), a rig whose channels are missing
+from the stream, a prior file that does not parse (the shipped prior is used
+instead) or a database that is locked, corrupt or from a newer schema (rows
+are kept in memory and written once it works again, or the stage runs on an
+in-memory history) is counted and shown as WARN on the input status.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from bearing_monitor.core.config import param, validate
+from bearing_monitor.core.health.indicators import IndicatorConfig, window_indicators
+from bearing_monitor.core.health.prior import PrognosticsPrior, load_prior
+from bearing_monitor.core.health.tracker import HealthState, HealthTracker, TrackerConfig
+from bearing_monitor.core.stream.blocks import AccelBlock, RigInfo
+from bearing_monitor.core.stream.windows import StreamConfig, StreamCounters, Window, WindowBuffer
+from bearing_monitor.core.vocabulary import Level
+from bearing_monitor.errors import InputError
+from bearing_monitor.history.db import MEMORY, HistoryError, HistoryRow, StoredState, TrendHistory
+from bearing_monitor.history.resume import resume_tracker, stored_state
+from bearing_monitor.stages.status import InputErrors, StatusReport
+from bearing_monitor.wire.topics import ACCEL
+
+__all__ = ['GRAVITY_M_S2', 'BearingHealth', 'HealthSettings', 'HealthStage', 'HealthUpdate',
+           'health_values']
+
+#: Standard gravity, m/s^2: the indicators are in g.
+GRAVITY_M_S2 = 9.80665
+#: The health node cuts non-overlapping windows by default (a row every few seconds).
+HEALTH_STREAM = StreamConfig(window_s=1.0, overlap=0.0)
+_SLACK_NS = 1_000_000
+
+
+@dataclass(frozen=True)
+class HealthSettings:
+    """Settings of the health node that are not indicator or tracker options.
+
+    Parameters
+    ----------
+    db_path : str
+        SQLite trend database ('' = in memory only: nothing survives a restart).
+    prior_path : str
+        Prognostics prior file ('' = the shipped config/prognostics_prior.json).
+    row_period_s : float
+        Stream time between two rows of a bearing, s (0: every window). PRONOSTIA
+        recorded a snapshot every 10 s; windows in between are skipped.
+    db_timeout_s : float
+        How long a database write waits for another writer's lock, s.
+    data_timeout_s : float
+        A bearing is STALE when no row came for this long (steady clock), s; must
+        exceed row_period_s over the replay speed-up.
+    warn_hold_s : float
+        A refused window or message keeps the input status at WARN this long, s.
+    qos_depth : int
+        History depth of the subscriptions and of bearing/health.
+    diagnostics_period_s : float
+        Period of /diagnostics, s.
+    hardware_id : str
+        Names the rig in /diagnostics and in the database ('' = from the node
+        namespace: /rig1 -> rig1).
+    """
+
+    db_path: str = param('', read_only=True)
+    prior_path: str = param('', read_only=True)
+    row_period_s: float = param(10.0, lo=0.0, hi=86400.0)
+    db_timeout_s: float = param(1.0, lo=0.0, hi=60.0)
+    data_timeout_s: float = param(30.0, lo=0.1, hi=86400.0)
+    warn_hold_s: float = param(10.0, lo=0.0, hi=3600.0)
+    qos_depth: int = param(100, lo=1, hi=100_000, read_only=True)
+    diagnostics_period_s: float = param(1.0, lo=0.05, hi=60.0, read_only=True)
+    hardware_id: str = param('', read_only=True)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass(frozen=True)
+class BearingHealth:
+    """One bearing after one row.
+
+    Attributes
+    ----------
+    bearing : str
+    state : HealthState
+        The tracker's answer (times on the stream's clock, s).
+    indicators : dict
+        ``{'<channel>.<indicator>': value}`` of the window.
+    start_s : float
+        Start of the bearing's history on the same clock, s.
+    """
+
+    bearing: str
+    state: HealthState
+    indicators: dict[str, float]
+    start_s: float
+
+
+@dataclass(frozen=True)
+class HealthUpdate:
+    """What one window gave: a row per bearing (the ``bearing/health`` message)."""
+
+    window_seq: int
+    stamp_ns: int
+    rows: tuple[BearingHealth, ...]
+
+
+def _state_code(state: HealthState) -> float:
+    if not state.baseline_ready:
+        return 0.0
+    return 2.0 if state.rul_s is not None else 1.0
+
+
+def health_values(row: BearingHealth) -> list[float]:
+    """The ``bearing/health`` columns of one row (``wire.health.HEALTH_FIELDS`` order)."""
+    s = row.state
+    best = s.best_rul()
+    rul = best if best is not None else (math.nan, math.nan, math.nan)
+    onset = math.nan if s.onset_s is None else s.onset_s - row.start_s
+    return [s.health_index, rul[0], rul[1], rul[2], onset, s.t_s - row.start_s,
+            float(Level[s.level]), _state_code(s)]
+
+
+def _load_prior(path: str) -> tuple[PrognosticsPrior, str]:
+    """The prior of ``path`` ('' the shipped one); a refused file falls back with its reason."""
+    if not path:
+        return load_prior(), ''
+    try:
+        return load_prior(path), ''
+    except InputError as exc:
+        return load_prior(), f'prior refused, using the shipped one: {exc}'
+
+
+class HealthStage:
+    """The health node's logic (see the module docstring).
+
+    Parameters
+    ----------
+    stream : StreamConfig
+        Window length and overlap of the health windows.
+    indicators : IndicatorConfig
+        Bands and line options.
+    tracker : TrackerConfig
+        Baseline, index, onset, failure.
+    settings : HealthSettings
+        Database, prior, row period, stale limits.
+    now : float
+        Start time, s (steady clock).
+    prior : PrognosticsPrior, optional
+        The prior itself (default: read from ``settings.prior_path``).
+
+    Raises
+    ------
+    ConfigError
+        The prior was fitted for another health index than ``tracker`` uses.
+    """
+
+    def __init__(self, stream: StreamConfig = HEALTH_STREAM,
+                 indicators: IndicatorConfig = IndicatorConfig(),
+                 tracker: TrackerConfig = TrackerConfig(),
+                 settings: HealthSettings = HealthSettings(), *, now: float = 0.0,
+                 prior: PrognosticsPrior | None = None) -> None:
+        self.stream, self.indicators, self.tracker_config = stream, indicators, tracker
+        self.settings = settings
+        self.buffer = WindowBuffer(stream)
+        self.errors = InputErrors(hold_s=settings.warn_hold_s)
+        self.prior, self.prior_error = ((prior, '') if prior is not None
+                                        else _load_prior(settings.prior_path))
+        HealthTracker(tracker, self.prior)  # ConfigError now if prior and index disagree
+        self.units = 'm/s^2'
+        self.rig: RigInfo | None = None
+        self.trackers: dict[str, HealthTracker] = {}
+        self.latest: dict[str, BearingHealth] = {}
+        self.resumed: dict[str, str] = {}
+        self.rows_written = 0
+        self.windows_skipped = 0
+        #: The last database write error ('' once a write succeeds again).
+        self.db_error = ''
+        #: Why the database could not be opened ('' when it was): the stage runs in memory.
+        self.open_error = ''
+        self._pending_rows: list[HistoryRow] = []
+        self._pending_states: dict[str, StoredState] = {}
+        self._last_row: dict[str, int] = {}  # stamp of each bearing's last row, ns
+        self._last_seen: dict[str, float] = {}
+        self._last_block: float | None = None
+        self._started = now
+        self.history = self._open_history()
+
+    # ---------------------------------------------------------------- setup
+    @property
+    def rig_id(self) -> str:
+        """The rig key of the history and of /diagnostics."""
+        return self.settings.hardware_id or 'rig'
+
+    @property
+    def counters(self) -> StreamCounters:
+        """What the window buffer has seen."""
+        return self.buffer.counters
+
+    @property
+    def pending_rows(self) -> int:
+        """Rows waiting for the database (it refused the last write)."""
+        return len(self._pending_rows)
+
+    def _open_history(self) -> TrendHistory:
+        path = self.settings.db_path or MEMORY
+        try:
+            return TrendHistory(path, timeout_s=self.settings.db_timeout_s)
+        except HistoryError as exc:
+            self.open_error = f'{exc} (running on an in-memory history)'
+            return TrendHistory(MEMORY)
+
+    def configure(self, stream: StreamConfig, indicators: IndicatorConfig,
+                  tracker: TrackerConfig, settings: HealthSettings) -> None:
+        """Apply validated new options (a new tracker config rebuilds from the history).
+
+        Raises
+        ------
+        ConfigError
+            The prior does not fit ``tracker``'s health index.
+        """
+        HealthTracker(tracker, self.prior)
+        if stream != self.stream:
+            counters = self.buffer.counters
+            self.buffer = WindowBuffer(stream)
+            self.buffer.counters = counters
+        rebuild = tracker != self.tracker_config
+        self.stream, self.indicators, self.tracker_config = stream, indicators, tracker
+        self.settings = settings
+        self.errors.hold_s = settings.warn_hold_s
+        if rebuild and self.rig is not None:
+            self._flush()
+            self.trackers = {}
+            self._take_up(self.rig)
+
+    def set_rig(self, rig: RigInfo) -> None:
+        """Take a ``bearing/rig`` description: each new bearing resumes from the history."""
+        self.units = rig.units
+        self.rig = rig
+        self._take_up(rig)
+
+    def _take_up(self, rig: RigInfo) -> None:
+        for name in rig.bearings:
+            if name in self.trackers:
+                continue
+            try:
+                got = resume_tracker(self.history, self.rig_id, name, self.tracker_config,
+                                     self.prior)
+            except HistoryError as exc:
+                self.db_error = str(exc)
+                self.trackers[name] = HealthTracker(self.tracker_config, self.prior)
+                self.resumed[name] = 'new (history unreadable)'
+                continue
+            self.trackers[name] = got.tracker
+            self.resumed[name] = got.how + (f' of {got.rows} rows' if got.rows else '') + (
+                f' ({got.note})' if got.note and got.how == 'replay' else '')
+            if got.last_t_s is not None:
+                self._last_row[name] = round(got.last_t_s * 1e9)
+
+    # --------------------------------------------------------------- stream
+    def push(self, block: AccelBlock, now: float) -> list[HealthUpdate]:
+        """Add one block received at ``now`` (s, steady clock); the rows it completes."""
+        self._last_block = now
+        out = []
+        for window in self.buffer.push(block):
+            update = self._window(window, now)
+            if update is not None:
+                out.append(update)
+        return out
+
+    def _due(self, stamp_ns: int) -> list[str]:
+        """Bearings whose next row is due at ``stamp_ns`` (the row period has passed).
+
+        In integer ns, with 1 ms of slack: stamps interpolated inside blocks are
+        rounded to the ns, and a float of epoch seconds has only 0.2 us of
+        resolution. An older stamp is due too, to be refused (and counted).
+        """
+        period = round(self.settings.row_period_s * 1e9) - _SLACK_NS
+        return [b for b in self.trackers
+                if b not in self._last_row or stamp_ns - self._last_row[b] >= period
+                or stamp_ns < self._last_row[b]]
+
+    def _window(self, window: Window, now: float) -> HealthUpdate | None:
+        rig = self.rig
+        if rig is None:
+            self.errors.count(ACCEL, InputError('window before any bearing/rig: skipped'), now)
+            return None
+        t_s = window.stamp_ns * 1e-9
+        due = self._due(window.stamp_ns)
+        if not due:
+            self.windows_skipped += 1
+            return None
+        scale = 1.0 / GRAVITY_M_S2 if self.units == 'm/s^2' else 1.0
+        rows = []
+        for name in due:
+            try:
+                rows.append(self._row(name, rig, window, t_s, scale))
+            except (ValueError, ArithmeticError) as exc:
+                self.errors.count(f'bearing {name}', exc, now)
+                continue
+            self._last_seen[name] = now
+        if not rows:
+            return None
+        self._store(rows, window.stamp_ns)
+        return HealthUpdate(window.window_seq, window.stamp_ns, tuple(rows))
+
+    def _row(self, name: str, rig: RigInfo, window: Window, t_s: float,
+             scale: float) -> BearingHealth:
+        chans = tuple(rig.bearings[name]['channels'])
+        missing = [c for c in chans if c not in window.channel_names]
+        if missing:
+            msg = (f'channels {missing} of bearing {name} are not in the stream '
+                   f'{list(window.channel_names)}')
+            raise InputError(msg)
+        idx = [window.channel_names.index(c) for c in chans]
+        x = window.data[idx] * scale
+        ind = dict(window_indicators(x, fs_hz=window.fs_hz, channels=chans,
+                                     shaft_hz=rig.shaft_hz, bearing=rig.geometry(name),
+                                     config=self.indicators))
+        tracker = self.trackers[name]
+        if tracker.last_s is not None and t_s <= tracker.last_s:
+            msg = (f'window at t={t_s:.3f} s is not after the last row of bearing {name} '
+                   f'(t={tracker.last_s:.3f} s): a replay or an older stream, skipped')
+            raise InputError(msg)
+        state = tracker.update(t_s, ind)
+        self._last_row[name] = window.stamp_ns
+        start = tracker.start_s if tracker.start_s is not None else t_s
+        row = BearingHealth(name, state, ind, start)
+        self.latest[name] = row
+        return row
+
+    def _store(self, rows: list[BearingHealth], stamp_ns: int) -> None:
+        """One transaction with these rows and states (and any the database refused before)."""
+        for r in rows:
+            self._pending_rows.append(HistoryRow.from_state(self.rig_id, r.bearing, stamp_ns,
+                                                            r.indicators, r.state))
+            self._pending_states[r.bearing] = stored_state(self.rig_id, r.bearing,
+                                                           self.trackers[r.bearing], r.state.t_s)
+        self._flush()
+
+    def _flush(self) -> None:
+        if not self._pending_rows and not self._pending_states:
+            return
+        try:
+            self.history.append(self._pending_rows, list(self._pending_states.values()))
+        except HistoryError as exc:
+            self.db_error = str(exc)
+            return
+        self.rows_written += len(self._pending_rows)
+        self._pending_rows, self._pending_states = [], {}
+        self.db_error = ''
+
+    def close(self) -> None:
+        """Write what is pending and close the history."""
+        self._flush()
+        self.history.close()
+
+    # --------------------------------------------------------------- status
+    def _bearing_status(self, name: str, now: float) -> StatusReport:
+        hw = f'{self.rig_id}/{name}'
+        task = f'{name} bearing health'
+        row = self.latest.get(name)
+        values: dict[str, Any] = {'history': self.resumed.get(name, ''),
+                                  'db': self.settings.db_path or 'memory'}
+        last = self._last_seen.get(name)
+        quiet = now - (last if last is not None else self._started)
+        if row is None or quiet > self.settings.data_timeout_s:
+            text = 'waiting for data' if row is None else f'no row for {quiet:.1f} s'
+            return StatusReport(task, hw, Level.STALE, text, values)
+        s = row.state
+        best = s.best_rul()
+        values.update({
+            'health_index': s.health_index, 'raw_index': s.raw_index,
+            'onset_s': math.nan if s.onset_s is None else s.onset_s - row.start_s,
+            'moved': s.moved or '', 'rul_s': best[0] if best else math.nan,
+            'rul_low_s': best[1] if best else math.nan,
+            'rul_high_s': best[2] if best else math.nan,
+            'rul_model': ('degradation' if s.rul_s is not None else
+                          'life' if best is not None else ''),
+            'life_s': s.t_s - row.start_s, 'baseline_ready': s.baseline_ready,
+            'warn_level': self.tracker_config.warn_level,
+            'error_level': self.tracker_config.error_level})
+        return StatusReport(task, hw, Level[s.level], s.message, values)
+
+    def statuses(self, now: float) -> list[StatusReport]:
+        """One status per bearing and the input status at ``now`` (s): a pure function."""
+        out = [self._bearing_status(b, now) for b in self.trackers]
+        out.append(self._input_status(now))
+        return out
+
+    def _input_status(self, now: float) -> StatusReport:
+        c = self.counters
+        values: dict[str, Any] = {
+            'blocks': c.blocks, 'windows': c.windows, 'windows_skipped': self.windows_skipped,
+            'lost_blocks': c.lost_blocks, 'restarts': c.restarts,
+            'rows_written': self.rows_written, 'rows_pending': self.pending_rows,
+            'db': self.settings.db_path or 'memory', 'row_period_s': self.settings.row_period_s,
+            'window_s': self.stream.window_s, 'data_timeout_s': self.settings.data_timeout_s}
+        values.update(self.errors.values())
+        problems = [p for p in (self.open_error, self.db_error, self.prior_error) if p]
+        if problems:
+            level, text = Level.WARN, '; '.join(problems)
+        elif self.errors.recent(now):
+            level, text = Level.WARN, f'{self.errors.total} refused: {self.errors.last}'
+        elif self._last_block is None or now - self._last_block > self.settings.data_timeout_s:
+            since = ('received' if self._last_block is None
+                     else f'for {now - self._last_block:.1f} s')
+            level, text = Level.STALE, f'no blocks on {ACCEL} {since}'
+        elif self.rig is None:
+            level, text = Level.WARN, 'no bearing/rig description yet: windows skipped'
+        else:
+            level, text = Level.OK, f'{self.rows_written} rows stored'
+        return StatusReport('input', self.rig_id, level, text, values)
+
