@@ -109,3 +109,27 @@ def test_no_private_name_is_imported_across_modules(path: pathlib.Path) -> None:
                and any(part.startswith('_') and not part.startswith('__')
                        for part in node.module.split('.'))]
     assert not modules, f'{path} imports private modules {modules}'
+
+
+def _jitted(tree: ast.AST) -> list[ast.FunctionDef]:
+    def is_jit(d: ast.expr) -> bool:
+        target = d.func if isinstance(d, ast.Call) else d
+        return isinstance(target, ast.Attribute) and target.attr in ('njit', 'jit')
+    return [n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)
+            and any(is_jit(d) for d in n.decorator_list)]
+
+
+def test_numba_kernels_build_no_containers_per_step() -> None:
+    """``x in {1, 2}`` inside a numba kernel builds the set on every pass: the contact
+    kernel ran at half speed (52x instead of 106x real time) until this was reverted, so
+    a linter's rewrite of ``kind == 1 or kind == 2`` must not creep back in."""
+    found = []
+    for path in _modules():
+        for fn in _jitted(ast.parse(path.read_text())):
+            found += [f'{path.name}:{n.lineno}' for n in ast.walk(fn)
+                      if isinstance(n, ast.Compare)
+                      and any(isinstance(op, (ast.In, ast.NotIn)) for op in n.ops)
+                      and any(isinstance(c, (ast.Set, ast.List, ast.Tuple, ast.Dict))
+                              for c in n.comparators)]
+    assert _jitted(ast.parse((PACKAGE / 'core' / 'physics' / 'contact.py').read_text()))
+    assert not found, found

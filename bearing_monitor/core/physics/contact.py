@@ -162,7 +162,8 @@ def run_contact(state: Floats, n_out: int, n_sub: int, dt: float, gp: Floats, bp
                     d = ux * spsi + uy * cpsi - p[1]
                     if d <= 0.0:
                         continue  # a defect only adds free space: no contact either way
-                    if kind in {1, 2}:
+                    # not 'kind in {1, 2}': numba builds that set on every step (2x slower)
+                    if kind == 1 or kind == 2:  # noqa: PLR1714
                         g = _wrap(th_c + alpha[b, j] - centre + half_b)
                         d -= _drop(g, p[3], p[4], p[5])
                     elif kind == 3 and j == 0:
