@@ -108,3 +108,50 @@ def test_plain_arrays_and_a_joint_state_speed_through_the_nodes(ros) -> None:
     finally:
         for n in (env, diag, src):
             n.destroy_node()
+
+
+def test_an_oversized_rig_is_refused_and_the_node_keeps_reporting(ros) -> None:
+    """Issue 12: a bearing/rig of 20,000 bearings (969 kB) stalled the diagnosis node for
+    minutes. It is refused (more than 64 bearings), counted, and the node's statuses go
+    on; a rig past the JSON bound is refused unread."""
+    import json
+    import time
+
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
+    from bearing_monitor.wire.payloads import MAX_JSON_CHARS
+
+    diag = DiagnosisNode(namespace='big', parameter_overrides=[
+        Parameter('diagnostics_period_s', value=0.2)])
+    src = rclpy.create_node('rig_source', namespace='big')
+    for n in (diag, src):
+        ros.add_node(n)
+    try:
+        pub = src.create_publisher(String, topics.RIG, msgs.latched_qos())
+        arrays = listen(src, DiagnosticArray, topics.DIAGNOSTICS)
+        assert spin_until(ros, lambda: pub.get_subscription_count() >= 1, 10.0)
+        rig = {'shaft_hz': 25.0, 'channels': ['s1'], 'units': 'm/s^2', 'source': 'x',
+               'bearings': {f'b{i}': {'preset': '6206', 'channels': ['s1']}
+                            for i in range(20_000)}}
+        text = json.dumps(rig)
+        assert 900_000 < len(text) < MAX_JSON_CHARS     # the issue's 969 kB message
+        t0 = time.monotonic()
+        pub.publish(String(data=text))
+        errors = diag.stage.errors
+        assert spin_until(ros, lambda: errors.total >= 1, 10.0)
+        assert time.monotonic() - t0 < 10.0
+        assert '20000 bearings, more than the 64' in errors.last
+        pub.publish(String(data=' ' * (MAX_JSON_CHARS + 1)))
+        assert spin_until(ros, lambda: errors.total >= 2, 10.0)
+        assert 'refused unread' in errors.last
+        n0 = len(arrays)
+        assert spin_until(ros, lambda: len(arrays) >= n0 + 3, 5.0)   # still reporting
+        names = {s.name: s for s in arrays[-1].status}
+        inp = names['/big/diagnosis_node: input']
+        assert inp.message.startswith('2 malformed messages')
+        assert diag.stage.rig.source == 'diagnosis_node parameters'   # the old rig stands
+    finally:
+        for n in (diag, src):
+            n.destroy_node()

@@ -316,3 +316,29 @@ def test_usage_errors_are_one_line_exit_2(capsys, argv, needle):
         code = exc.code
     err = capsys.readouterr().err
     assert code == 2 and err.count('\n') == 1 and needle in err
+
+
+@pytest.mark.parametrize('geometry,words', [
+    ('9,0.05,0.039', 'ball_diameter_m must be smaller than pitch_diameter_m (got 0.05 >= 0.039)'),
+    ('0,0.005,0.039', 'n_balls must be an integer in [3, 1000] (got 0)'),
+    ('9,0.005,0.039,90', 'contact_angle_deg must be a finite number in [0, 90) (got 90.0)'),
+    ('9.5,0.005,0.039', "n_balls must be a whole number (got '9.5')"),
+    ('9,0.005', '--geometry must be 3 or 4 numbers N,BALL_M,PITCH_M[,ANGLE_DEG]'),
+])
+def test_a_geometry_that_is_no_bearing_is_refused(capsys, tmp_path, geometry, words):
+    p = tmp_path / 'x.npy'
+    np.save(p, np.random.default_rng(5).standard_normal(24000))
+    code, _, err = run(capsys, p, '--fs', 12000, '--rpm', 1797, '--geometry', geometry)
+    assert code == 2 and err.count('\n') == 1 and words in err
+
+
+def test_any_bearing_by_geometry_gives_the_preset_answer(capsys, tmp_path, signal):
+    """The 6206's four numbers (9 balls of 9.53 mm on 46.5 mm) diagnose as the preset."""
+    src = tmp_path / 'rig.npz'
+    np.savez(src, data=signal, fs_hz=FS, rpm=1500.0, units='m/s^2',
+             channel_names=np.array(['s1', 's2']))
+    by_preset = run_json(capsys, src, '--bearing', '6206')
+    by_geometry = run_json(capsys, src, '--geometry', '9,0.00953,0.0465')
+    check_outer_race(by_geometry)
+    assert by_geometry['frequency_hz'] == pytest.approx(by_preset['frequency_hz'], rel=1e-3)
+    assert by_geometry['channels']['s1']['preset'] == 'custom'

@@ -171,3 +171,39 @@ def test_json_messages_are_bounded_before_parsing() -> None:
 
     with pytest.raises(InputError, match='65 bearings, more than the 64'):
         decode_rig(Obj(data=json.dumps(big)))
+
+
+def test_a_bag_with_one_crafted_block_is_still_diagnosed(tmp_path, capsys) -> None:
+    """Issue 12: a block with seq + 10^12 and stamp 2^62 inside a fault bag made the
+    envelope node deaf, and offline the bag read 'too short for one analysis window'."""
+    import json
+
+    from support import SAMPLES
+
+    from bearing_monitor import cli
+    from bearing_monitor.bag.stream import array_cdr, read_stream, string_cdr
+    from bearing_monitor.bag.writer import BagWriter, qos_profile
+    from bearing_monitor.wire.arrays import encode_accel
+    from bearing_monitor.wire.payloads import encode_json
+
+    src = read_stream(SAMPLES / 'paper_outer_race')
+    blocks = list(src.blocks)
+    evil = AccelBlock(blocks[9].data, blocks[9].fs_hz, blocks[9].channel_names,
+                      blocks[9].seq + 10**12, 2**62)
+    out = tmp_path / 'crafted'
+    with BagWriter(out) as bag:
+        bag.add_topic('/bearing/rig', 'std_msgs/msg/String',
+                      qos_profiles=[qos_profile(durability='transient_local')])
+        bag.add_topic('/bearing/accel', 'std_msgs/msg/Float32MultiArray',
+                      qos_profiles=[qos_profile()])
+        bag.write('/bearing/rig', src.log_times_ns[0],
+                  string_cdr(encode_json(src.rig.to_dict())))
+        stream = [*blocks[:10], evil, *blocks[10:]]
+        times = [*src.log_times_ns[:10], src.log_times_ns[9] + 1, *src.log_times_ns[10:]]
+        for block, t in zip(stream, times, strict=True):
+            bag.write('/bearing/accel', t, array_cdr(encode_accel(block)))
+    assert cli.main(['analyze', str(out), '--json']) == 0
+    verdict = json.loads(capsys.readouterr().out)
+    assert verdict['fault'] == 'outer_race'
+    truth = src.truth['bearings']['front']['fault_hz']
+    assert abs(verdict['frequency_hz'] - truth) < 0.005 * truth
