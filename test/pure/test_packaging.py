@@ -43,7 +43,8 @@ MODULES = {
 #: Test dependencies that no test imports: pytest-timeout is a plugin (pytest.ini's
 #: ``timeout``), used by every test.
 PLUGINS = {'python3-pytest-timeout'}
-LOCAL = {'bearing_monitor', 'support', 'netns', 'conftest'}
+#: The package itself and the test helper modules (test/**/*.py).
+LOCAL = {'bearing_monitor'} | {p.stem for p in (REPO / 'test').rglob('*.py')}
 
 
 def _imports(root: pathlib.Path) -> set[str]:

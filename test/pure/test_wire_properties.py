@@ -9,6 +9,7 @@ no example database: the run is the same every time.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import tracemalloc
@@ -68,10 +69,8 @@ DECODERS = [
 @SETTINGS
 @given(arrays_msgs(), st.sampled_from(range(len(DECODERS))))
 def test_array_decoders_raise_only_input_error(msg: Obj, which: int) -> None:
-    try:
+    with contextlib.suppress(InputError):
         DECODERS[which](msg)
-    except InputError:
-        pass
 
 
 @SETTINGS
@@ -85,12 +84,15 @@ def test_declared_sizes_are_judged_before_allocating(rows: int, cols: int, which
     try:
         DECODERS[which](msg)
     except InputError as exc:
-        if rows * cols > MAX_BLOCK_VALUES:
-            assert 'absurd array size' in str(exc) or 'not' in str(exc)
+        refused = str(exc)
+    else:
+        refused = ''
     finally:
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
     assert peak < 1 << 20
+    if rows * cols > MAX_BLOCK_VALUES:
+        assert refused, 'a layout of more than MAX_BLOCK_VALUES values was accepted'
 
 
 @SETTINGS
@@ -130,10 +132,8 @@ def test_json_decoders_raise_only_input_error(text: Any) -> None:
     msg = Obj(data=text)
     for decode in (lambda m: payloads.decode_json(m, 'bearing/window_status'),
                    payloads.decode_rig, payloads.decode_truth):
-        try:
+        with contextlib.suppress(InputError):
             decode(msg)
-        except InputError:
-            pass
 
 
 rigs = st.builds(

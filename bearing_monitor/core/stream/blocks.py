@@ -22,7 +22,7 @@ from bearing_monitor.core.physics.bearing import BearingGeometry, geometry_numbe
 from bearing_monitor.errors import InputError
 
 __all__ = ['MAX_BLOCK_VALUES', 'MAX_RIG_BEARINGS', 'MAX_SAMPLE_RATE_HZ', 'SIGNATURES',
-           'AccelBlock', 'BearingSpec', 'RigInfo', 'check_channel_names']
+           'AccelBlock', 'BearingSpec', 'RigInfo', 'channel_rows', 'check_channel_names']
 
 #: Largest number of values (channels x samples) accepted in one block: 64 s of
 #: 16 channels at 16 kHz. Anything larger is a corrupt size field, not data.
@@ -56,6 +56,21 @@ def check_channel_names(names: Sequence[str], what: str) -> tuple[str, ...]:
         msg = f'{what}: duplicate channel names {names!r}'
         raise InputError(msg)
     return names
+
+
+def channel_rows(names: Sequence[str], wanted: Sequence[str]) -> tuple[list[int], list[str]]:
+    """The row of each of ``wanted`` in ``names``, and the ``wanted`` that ``names`` lacks.
+
+    The rows select channels only when none is lacking (the caller refuses
+    the others, naming them):
+
+    >>> channel_rows(('s1', 's2', 's3'), ('s3', 's1'))
+    ([2, 0], [])
+    >>> channel_rows(('s1', 's2'), ('s2', 's9'))
+    ([1], ['s9'])
+    """
+    missing = [c for c in wanted if c not in names]
+    return [names.index(c) for c in wanted if c in names], missing
 
 
 class BearingSpec(TypedDict, total=False):
@@ -264,9 +279,13 @@ class RigInfo:
         if 'bearings' not in d:
             msg = f"rig description lacks 'bearings' (keys: {sorted(d)})"
             raise InputError(msg)
+        chans = d.get('channels') or ()
+        if not isinstance(chans, (list, tuple)):
+            msg = f'rig channels must be a list of names (got {chans!r:.80})'
+            raise InputError(msg)
         return cls(bearings=d['bearings'], shaft_hz=d.get('shaft_hz'),
                    sample_rate_hz=d.get('sample_rate_hz'),
-                   channels=tuple(d.get('channels') or ()), units=str(d.get('units', 'm/s^2')),
+                   channels=tuple(chans), units=str(d.get('units', 'm/s^2')),
                    source=str(d.get('source', '')),
                    signature=str(d.get('signature', 'envelope')))
 
