@@ -6,6 +6,7 @@ the tests make the assertions.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pathlib
 import signal
@@ -13,7 +14,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -39,6 +40,18 @@ def spin_for(executor: Any, seconds: float) -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
+@contextlib.contextmanager
+def nodes_on(executor: Any, *nodes: Any) -> Iterator[None]:
+    """``nodes`` added to ``executor`` for the block, and destroyed when it ends."""
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        yield
+    finally:
+        for node in nodes:
+            node.destroy_node()
+
+
 def listen(node: Any, mtype: type, topic: str, qos: Any = None) -> list[Any]:
     """Subscribe ``node`` to ``topic``; the list the messages are appended to."""
     from bearing_monitor import msgs
@@ -61,6 +74,26 @@ def run_module(module: str, *args: str, timeout: float = 60.0,
     """``python -m MODULE ARGS``, output captured (a node that must exit by itself)."""
     return subprocess.run([sys.executable, '-m', module, *args], capture_output=True, text=True,
                           timeout=timeout, cwd=REPO)
+
+
+def stop_process(proc: subprocess.Popen[Any], sig: int = signal.SIGINT,
+                 timeout: float = 15.0) -> int:
+    """Send ``sig`` to ``proc`` unless it has ended, wait; its exit code.
+
+    Past ``timeout`` s it is terminated, 5 s later killed (a SIGKILLed Fast DDS
+    process leaves its shared memory behind, so kill is the last resort).
+    """
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.terminate()
+        try:
+            return proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            return proc.wait(timeout=5.0)
 
 
 class Child:
@@ -113,17 +146,7 @@ class Child:
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 15.0) -> int:
         """Send ``sig`` (SIGINT), wait; the exit code (terminate/kill only past the timeout)."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-        try:
-            code = self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.terminate()
-            try:
-                code = self.proc.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                code = self.proc.wait(timeout=5.0)
+        code = stop_process(self.proc, sig, timeout)
         for t in self._threads:
             t.join(timeout=5)
         if self.log is not None:

@@ -30,8 +30,14 @@ import sys
 import time
 from typing import Any
 
-from bearing_monitor.commands.life import SEED_MAX, add_life_arguments, run_life, spin_for
-from bearing_monitor.commands.options import add_namespace_option, namespace_of
+from bearing_monitor.commands.life import (
+    SEED_MAX,
+    LiveNodes,
+    add_life_arguments,
+    run_life,
+    spin_for,
+)
+from bearing_monitor.commands.options import add_namespace_option, check_range, namespace_of
 from bearing_monitor.core.vocabulary import DEFECT_KINDS, Level
 
 #: Defects the demo can seed in the front bearing ('none' last: the default is a fault).
@@ -69,17 +75,9 @@ def _level(status: Any) -> str:
 
 
 def _check(args: argparse.Namespace) -> None:
-    from bearing_monitor.errors import InputError
-
-    if not (math.isfinite(args.duration) and 0.5 <= args.duration <= 3600.0):
-        msg = f'--duration must be in [0.5, 3600] s (got {args.duration!r})'
-        raise InputError(msg)
-    if not (math.isfinite(args.speedup) and 0.1 <= args.speedup <= 100.0):
-        msg = f'--speedup must be in [0.1, 100] (got {args.speedup!r})'
-        raise InputError(msg)
-    if not 0 <= args.seed <= SEED_MAX:
-        msg = f'--seed must be in [0, {SEED_MAX}] (got {args.seed})'
-        raise InputError(msg)
+    check_range('--duration', args.duration, 0.5, 3600, ' s')
+    check_range('--speedup', args.speedup, 0.1, 100)
+    check_range('--seed', args.seed, 0, SEED_MAX)
 
 
 class _Probe:
@@ -149,7 +147,6 @@ def run(args: argparse.Namespace) -> int:
         return run_life(args)
     _check(args)
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
@@ -161,10 +158,7 @@ def run(args: argparse.Namespace) -> int:
     namespace = namespace_of(args) or '/'
     clock = args.clock if args.clock is not None else namespace == '/'
     keep_heap()
-    rclpy.init(args=[])
-    executor = SingleThreadedExecutor()
-    nodes: list[Any] = []
-    try:
+    with LiveNodes() as live:
         sim = SimulatorNode(namespace=namespace, parameter_overrides=[
             Parameter('model', value=args.model), Parameter('front_defect', value=args.fault),
             Parameter('seed', value=int(args.seed)),
@@ -174,25 +168,18 @@ def run(args: argparse.Namespace) -> int:
         # In paper mode the rig says signature 'spectrum' (BPFO lines in the raw
         # spectrum, paper Fig. 9) and the diagnosis scores the raw spectrum itself.
         diagnosis = DiagnosisNode(namespace=namespace)
-        nodes += [sim, EnvelopeNode(namespace=namespace), diagnosis,
-                  rclpy.create_node('bearing_monitor_demo', namespace=namespace)]
-        probe = _Probe(nodes[-1], f'{diagnosis.get_fully_qualified_name()}: ')
-        for node in nodes:
-            executor.add_node(node)
+        live.nodes += [sim, EnvelopeNode(namespace=namespace), diagnosis,
+                       rclpy.create_node('bearing_monitor_demo', namespace=namespace)]
+        probe = _Probe(live.nodes[-1], f'{diagnosis.get_fully_qualified_name()}: ')
+        live.start()
         freeze_startup_objects()
-        _stream(args, executor, sim, probe, out)
+        _stream(args, live.executor, sim, probe, out)
         # let the last window through the chain and one more /diagnostics go out
-        spin_for(executor, 1.5)
+        spin_for(live.executor, 1.5)
         diagnosis.publish_diagnostics()
-        spin_for(executor, 0.3)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        print('demo: interrupted', file=sys.stderr)
+        spin_for(live.executor, 0.3)
+    if live.interrupted:
         return 130
-    finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
     return _report(args, probe.state, out)
 
 

@@ -30,6 +30,7 @@ from bearing_monitor.commands.options import (
 )
 from bearing_monitor.core.diagnosis.recording import Recording
 from bearing_monitor.core.dsp.severity import G as STANDARD_GRAVITY
+from bearing_monitor.core.stream.blocks import channel_rows
 from bearing_monitor.errors import ConfigError, InputError
 from bearing_monitor.io.recording import load_recording
 
@@ -65,12 +66,11 @@ def _select(rec: Recording, channels: Sequence[str] | None
             ) -> tuple[npt.NDArray[np.float64], tuple[str, ...]]:
     if not channels:
         return rec.data, tuple(rec.channel_names)
-    missing = [c for c in channels if c not in rec.channel_names]
+    index, missing = channel_rows(rec.channel_names, channels)
     if missing:
         msg = (f'--channels {missing} not in {rec.source} (channels: '
                f'{", ".join(rec.channel_names)})')
         raise InputError(msg)
-    index = [rec.channel_names.index(c) for c in channels]
     return rec.data[index], tuple(channels)
 
 

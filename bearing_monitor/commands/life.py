@@ -23,7 +23,7 @@ import sys
 import time
 from typing import Any
 
-from bearing_monitor.commands.options import namespace_of
+from bearing_monitor.commands.options import check_range, namespace_of
 from bearing_monitor.core.vocabulary import Level
 
 #: Largest simulator seed (the simulator node's ``seed`` parameter range).
@@ -35,6 +35,49 @@ def spin_for(executor: Any, seconds: float) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.05)
+
+
+class LiveNodes:
+    """rclpy, one single-threaded executor and a demo's nodes: ``with LiveNodes() as live``.
+
+    The block appends its nodes to ``nodes`` and adds them to the executor
+    with :meth:`start`. Leaving the block shuts down the executor, destroys
+    those nodes and shuts rclpy down; a Ctrl-C or an external shutdown inside
+    it ends the block with ``demo: interrupted`` on stderr and ``interrupted``
+    set instead of the exception (the demo then exits with 130).
+    """
+
+    def __init__(self) -> None:
+        self.nodes: list[Any] = []
+        self.interrupted = False
+        self.executor: Any = None
+
+    def __enter__(self) -> LiveNodes:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        rclpy.init(args=[])
+        self.executor = SingleThreadedExecutor()
+        return self
+
+    def start(self) -> None:
+        """Add every node of ``nodes`` to the executor."""
+        for node in self.nodes:
+            self.executor.add_node(node)
+
+    def __exit__(self, kind: type[BaseException] | None, *_: object) -> bool:
+        import rclpy
+        from rclpy.executors import ExternalShutdownException
+
+        self.interrupted = kind is not None and issubclass(
+            kind, (KeyboardInterrupt, ExternalShutdownException))
+        if self.interrupted:
+            print('demo: interrupted', file=sys.stderr)
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        return self.interrupted
 
 
 #: Front defect length at failure for --life, m (the index of the contact model's
@@ -58,19 +101,13 @@ def add_life_arguments(parser: argparse.ArgumentParser) -> None:
 def _check_life(args: argparse.Namespace) -> None:
     from bearing_monitor.errors import InputError
 
-    if not (math.isfinite(args.life) and 1.0 <= args.life <= 100.0):
-        msg = f'--life speed-up must be in [1, 100] (got {args.life!r})'
-        raise InputError(msg)
-    if not (math.isfinite(args.time_to_failure) and 120.0 <= args.time_to_failure <= 86400.0):
-        msg = f'--time-to-failure must be in [120, 86400] s (got {args.time_to_failure!r})'
-        raise InputError(msg)
+    check_range('--life speed-up', args.life, 1, 100)
+    check_range('--time-to-failure', args.time_to_failure, 120, 86400, ' s')
     if args.fault == 'none' or args.model != 'contact':
         msg = ('--life grows a front defect in the contact model: use a --fault other than none '
                'and --model contact')
         raise InputError(msg)
-    if not 0 <= args.seed <= SEED_MAX:
-        msg = f'--seed must be in [0, {SEED_MAX}] (got {args.seed})'
-        raise InputError(msg)
+    check_range('--seed', args.seed, 0, SEED_MAX)
 
 
 def _life_config(args: argparse.Namespace) -> dict[str, Any]:
@@ -184,7 +221,6 @@ def run_life(args: argparse.Namespace) -> int:
     _check_life(args)
     ns = namespace_of(args) or '/'
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
@@ -199,32 +235,22 @@ def run_life(args: argparse.Namespace) -> int:
     print(f'demo --life: front {args.fault} grows from {0.25 * ttf:.0f} s to failure at '
           f'{ttf:.0f} s (simulated), {args.life:g}x real time; failure level of the health '
           f'index calibrated on the simulated bearing: {level:.2f}', file=out, flush=True)
-    rclpy.init(args=[])
-    executor = SingleThreadedExecutor()
-    nodes: list[Any] = []
-    try:
+    with LiveNodes() as live:
         sim = SimulatorNode(namespace=ns, parameter_overrides=[
             *(Parameter(k, value=v) for k, v in config.items()),
             Parameter('speedup', value=float(args.life)),
             Parameter('wait_for_subscribers', value=2)])  # envelope and health nodes
-        nodes += [sim, EnvelopeNode(namespace=ns), DiagnosisNode(namespace=ns),
-                  HealthNode(namespace=ns,
-                             parameter_overrides=_life_health_params(ttf, level)),
-                  rclpy.create_node('bearing_monitor_demo', namespace=ns)]
-        probe = _LifeProbe(nodes[-1])
-        for node in nodes:
-            executor.add_node(node)
-        _stream_life(executor, sim, probe, ttf, out)
-        counters = nodes[3].stage.counters
-        probe.lost = (counters.lost_blocks, counters.windows, nodes[3].stage.rows_written)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        print('demo: interrupted', file=sys.stderr)
+        live.nodes += [sim, EnvelopeNode(namespace=ns), DiagnosisNode(namespace=ns),
+                       HealthNode(namespace=ns,
+                                  parameter_overrides=_life_health_params(ttf, level)),
+                       rclpy.create_node('bearing_monitor_demo', namespace=ns)]
+        probe = _LifeProbe(live.nodes[-1])
+        live.start()
+        _stream_life(live.executor, sim, probe, ttf, out)
+        counters = live.nodes[3].stage.counters
+        probe.lost = (counters.lost_blocks, counters.windows, live.nodes[3].stage.rows_written)
+    if live.interrupted:
         return 130
-    finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
     return _life_report(args, probe, ttf, out)
 
 

@@ -1,4 +1,4 @@
-"""Options several sub-commands share: the bearing (preset or geometry) and the namespace.
+"""Options several sub-commands share: the bearing (preset or geometry), the namespace, ranges.
 
 ``--bearing PRESET`` names a preset
 (:data:`~bearing_monitor.core.physics.bearing.PRESETS`); ``--geometry
@@ -7,6 +7,7 @@ its kinematics need, SI (metres, the contact angle in degrees), the same
 numbers as the nodes' ``bearing_n_balls`` ... parameters and a rig file's
 ``geometry``. ``--namespace NS`` names the rig namespace whose topics a
 command reads, writes or publishes (``/rig1``: ``/rig1/bearing/accel`` ...).
+:func:`check_range` refuses a number option outside its closed range.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ from bearing_monitor.core.physics.bearing import (
 from bearing_monitor.errors import InputError
 from bearing_monitor.wire.topics import check_namespace
 
-__all__ = ['add_bearing_options', 'add_namespace_option', 'bearing_geometry', 'namespace_of',
-           'parse_geometry']
+__all__ = ['add_bearing_options', 'add_namespace_option', 'bearing_geometry', 'check_range',
+           'namespace_of', 'parse_geometry']
 
 
 def add_bearing_options(parser: argparse.ArgumentParser, *, what: str = 'the file') -> None:
@@ -95,3 +96,32 @@ def namespace_of(args: argparse.Namespace) -> str | None:
     except InputError as exc:
         msg = f'--namespace: {exc}'
         raise InputError(msg) from None
+
+
+def check_range(option: str, value: float, low: float, high: float, unit: str = '') -> None:
+    """Refuse ``value`` of ``option`` unless ``low <= value <= high`` (NaN is refused too).
+
+    >>> check_range('--speedup', 200.0, 0.1, 100)
+    Traceback (most recent call last):
+    ...
+    bearing_monitor.errors.InputError: --speedup must be in [0.1, 100] (got 200.0)
+
+    Parameters
+    ----------
+    option : str
+        What the message names (``'--duration'``).
+    value : float
+        The option's value (an ``int`` for whole-number options).
+    low, high : float
+        The closed range, as the message prints them (``3600``, not ``3600.0``).
+    unit : str
+        Appended to the range in the message (``' s'``).
+
+    Raises
+    ------
+    InputError
+        ``'--duration must be in [0.5, 3600] s (got -1.0)'``.
+    """
+    if not low <= value <= high:
+        msg = f'{option} must be in [{low}, {high}]{unit} (got {value!r})'
+        raise InputError(msg)

@@ -7,6 +7,10 @@ character device such as ``/dev/zero`` never ends, so the type is checked
 with :func:`os.stat` first and the file is opened with ``O_NONBLOCK`` (a FIFO
 swapped in between the two is then caught by :func:`os.fstat` on the open
 descriptor rather than waited on).
+
+The messages every reader gives take one form each: :func:`unreadable` for a
+damaged file, :func:`check_limit` and :func:`too_many` for a count over one
+of the :mod:`~bearing_monitor.io.limits`.
 """
 
 from __future__ import annotations
@@ -22,7 +26,8 @@ from typing import BinaryIO
 from bearing_monitor.errors import InputError
 from bearing_monitor.io import limits
 
-__all__ = ['file_kind', 'one_line', 'open_regular', 'shown', 'stat_path']
+__all__ = ['check_limit', 'file_kind', 'one_line', 'open_regular', 'shown', 'stat_path',
+           'too_many', 'unreadable']
 
 #: Longest foreign exception text quoted in a message, characters.
 _QUOTE_CHARS = 200
@@ -43,6 +48,39 @@ def one_line(exc: BaseException | str) -> str:
     text = ' '.join(str(exc).split()) or type(exc).__name__
     text = ''.join(c if c.isprintable() else repr(c)[1:-1] for c in text)
     return text if len(text) <= _QUOTE_CHARS else text[:_QUOTE_CHARS - 3] + '...'
+
+
+def unreadable(path: pathlib.Path, kind: str, problem: str) -> str:
+    """The message of a damaged ``kind`` file (``'WAV'``, ``'NumPy'``, ``'MATLAB'``).
+
+    >>> unreadable(pathlib.Path('a.wav'), 'WAV', '0 channels')
+    'a.wav: not a readable WAV file (0 channels)'
+    """
+    return f'{shown(path)}: not a readable {kind} file ({problem})'
+
+
+def check_limit(path: pathlib.Path, value: int, name: str, what: str) -> None:
+    """Refuse ``value`` when it exceeds ``limits.<name>`` (looked up now).
+
+    ``what`` is the value as the message says it: ``check_limit(Path('a.npy'),
+    300, 'MAX_CHANNELS', '300 channels')`` raises ``InputError('a.npy: 300
+    channels, more than the 256 accepted (bearing_monitor.io.limits.MAX_CHANNELS)')``.
+    """
+    limit = getattr(limits, name)
+    if value > limit:
+        msg = (f'{shown(path)}: {what}, more than the {limit} accepted '
+               f'(bearing_monitor.io.limits.{name})')
+        raise InputError(msg)
+
+
+def too_many(path: pathlib.Path, name: str, what: str) -> str:
+    """The message of a file holding more ``what`` than ``limits.<name>`` (looked up now).
+
+    >>> too_many(pathlib.Path('a.mat'), 'MAX_ENTRIES', 'variables')
+    'a.mat: more than 1024 variables (bearing_monitor.io.limits.MAX_ENTRIES)'
+    """
+    return (f'{shown(path)}: more than {getattr(limits, name)} {what} '
+            f'(bearing_monitor.io.limits.{name})')
 
 
 def file_kind(mode: int) -> str:
@@ -91,10 +129,7 @@ def _check_regular(path: pathlib.Path, st: os.stat_result) -> None:
     if not stat.S_ISREG(st.st_mode):
         msg = f'{shown(path)}: not a regular file ({file_kind(st.st_mode)})'
         raise InputError(msg)
-    if st.st_size > limits.MAX_FILE_BYTES:
-        msg = (f'{shown(path)}: {st.st_size} bytes, more than the {limits.MAX_FILE_BYTES} '
-               'accepted (bearing_monitor.io.limits.MAX_FILE_BYTES)')
-        raise InputError(msg)
+    check_limit(path, st.st_size, 'MAX_FILE_BYTES', f'{st.st_size} bytes')
 
 
 @contextmanager

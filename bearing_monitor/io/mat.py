@@ -45,7 +45,14 @@ from bearing_monitor.core.diagnosis.recording import RecordingBearing
 from bearing_monitor.errors import InputError
 from bearing_monitor.io import limits
 from bearing_monitor.io.contents import FileContents
-from bearing_monitor.io.files import one_line, open_regular, shown
+from bearing_monitor.io.files import (
+    check_limit,
+    one_line,
+    open_regular,
+    shown,
+    too_many,
+    unreadable,
+)
 
 __all__ = ['CWRU_BEARINGS', 'ClampedReader', 'read_mat', 'scan_v4', 'scan_v5']
 
@@ -59,7 +66,7 @@ _STEP = 1024 ** 2
 
 
 def _unreadable(path: pathlib.Path, problem: str) -> str:
-    return f'{shown(path)}: not a readable MATLAB file ({problem})'
+    return unreadable(path, 'MATLAB', problem)
 
 
 class ClampedReader:
@@ -171,6 +178,15 @@ class _InflatedBytes:
             raise InputError(msg)
 
 
+def _unpack_tag(path: pathlib.Path, tag: bytes, order: str, truncated: str) -> tuple[int, int]:
+    """(data type, byte count) of an 8-byte element tag; ``truncated``: the problem if short."""
+    if len(tag) < 8:
+        msg = _unreadable(path, truncated)
+        raise InputError(msg)
+    mdtype, nbytes = struct.unpack(order + 'II', tag)
+    return mdtype, nbytes
+
+
 def _walk(path: pathlib.Path, src: _FileBytes | _InflatedBytes, end: int, order: str,
           where: int, budget: int) -> int:
     """Check that every data element up to ``end`` lies inside its parent; elements seen.
@@ -186,14 +202,10 @@ def _walk(path: pathlib.Path, src: _FileBytes | _InflatedBytes, end: int, order:
             continue
         seen += 1
         if seen > budget:
-            msg = (f'{shown(path)}: more than {limits.MAX_MAT_ELEMENTS} data elements '
-                   '(bearing_monitor.io.limits.MAX_MAT_ELEMENTS)')
+            msg = too_many(path, 'MAX_MAT_ELEMENTS', 'data elements')
             raise InputError(msg)
-        tag = src.read(8)
-        if len(tag) < 8:
-            msg = _unreadable(path, f'the variable at byte {where} is truncated')
-            raise InputError(msg)
-        mdtype, nbytes = struct.unpack(order + 'II', tag)
+        mdtype, nbytes = _unpack_tag(path, src.read(8), order,
+                                     f'the variable at byte {where} is truncated')
         if mdtype >> 16:  # a small data element: its data is in the tag's second half
             continue
         room = ends[-1] - src.pos
@@ -250,14 +262,11 @@ def scan_v5(path: pathlib.Path, fh: IO[bytes], size: int) -> None:
     while pos < size:
         count += 1
         if count > limits.MAX_ENTRIES:
-            msg = (f'{shown(path)}: more than {limits.MAX_ENTRIES} variables '
-                   '(bearing_monitor.io.limits.MAX_ENTRIES)')
+            msg = too_many(path, 'MAX_ENTRIES', 'variables')
             raise InputError(msg)
         tag = fh.read(8)
-        if len(tag) < 8:
-            msg = _unreadable(path, f'truncated: {len(tag)} stray bytes at byte {pos}')
-            raise InputError(msg)
-        mdtype, nbytes = struct.unpack(order + 'II', tag)
+        mdtype, nbytes = _unpack_tag(path, tag, order,
+                                     f'truncated: {len(tag)} stray bytes at byte {pos}')
         nbytes = 0 if mdtype >> 16 else nbytes
         if nbytes > size - pos - 8:
             msg = _unreadable(path, f'truncated: the variable at byte {pos} declares {nbytes} '
@@ -319,8 +328,7 @@ def scan_v4(path: pathlib.Path, fh: IO[bytes], size: int) -> None:
         pos = end
         if pos == size:
             return
-    msg = (f'{shown(path)}: more than {limits.MAX_ENTRIES} variables '
-           '(bearing_monitor.io.limits.MAX_ENTRIES)')
+    msg = too_many(path, 'MAX_ENTRIES', 'variables')
     raise InputError(msg)
 
 
@@ -378,10 +386,7 @@ def _plan(path: pathlib.Path, listing: list[tuple[str, tuple[int, ...], str]],
             msg = f'{shown(path)}: channel {wants[0]!r} not in the file (have {sorted(times)})'
             raise InputError(msg)
     total = sum(math.prod(shapes[times[c]]) for c in wants)
-    if total > limits.MAX_VALUES:
-        msg = (f'{shown(path)}: {total} samples, more than the {limits.MAX_VALUES} accepted '
-               '(bearing_monitor.io.limits.MAX_VALUES)')
-        raise InputError(msg)
+    check_limit(path, total, 'MAX_VALUES', f'{total} samples')
     return {c: times[c] for c in wants}, [n for n in shapes if _RPM.fullmatch(n)]
 
 
@@ -435,10 +440,7 @@ def read_mat(path: pathlib.Path, *, channel: str | None = None) -> FileContents:
         fh.seek(0)
         reader = ClampedReader(fh, size)
         listing = _scipy(path, scipy.io.whosmat, reader)
-        if len(listing) > limits.MAX_ENTRIES:
-            msg = (f'{shown(path)}: {len(listing)} variables, more than the '
-                   f'{limits.MAX_ENTRIES} accepted (bearing_monitor.io.limits.MAX_ENTRIES)')
-            raise InputError(msg)
+        check_limit(path, len(listing), 'MAX_ENTRIES', f'{len(listing)} variables')
         times, rpms = _plan(path, listing, channel)
         fh.seek(0)
         mat = _scipy(path, scipy.io.loadmat, reader, variable_names=[*times.values(), *rpms])

@@ -36,7 +36,7 @@ import numpy.typing as npt
 from bearing_monitor.errors import InputError
 from bearing_monitor.io import limits
 from bearing_monitor.io.contents import FileContents
-from bearing_monitor.io.files import one_line, open_regular, shown
+from bearing_monitor.io.files import check_limit, one_line, open_regular, shown, unreadable
 
 __all__ = ['NPZ_META', 'ArrayHeader', 'read_header', 'read_npy', 'read_npz']
 
@@ -57,7 +57,7 @@ _MAX_HEADER_BYTES = 10000
 
 
 def _unreadable(path: pathlib.Path, problem: str) -> str:
-    return f'{shown(path)}: not a readable NumPy file ({problem})'
+    return unreadable(path, 'NumPy', problem)
 
 
 @dataclass(frozen=True)
@@ -156,11 +156,8 @@ def read_header(fh: IO[bytes], path: pathlib.Path, where: str, available: int) -
     if any(d < 0 for d in header.shape):
         msg = _unreadable(path, f'{where}a negative dimension in shape {header.shape}')
         raise InputError(msg)
-    if header.size > limits.MAX_VALUES:
-        msg = (f'{shown(path)}: {where}the header declares shape {header.shape} '
-               f'({header.size} values), more than the {limits.MAX_VALUES} accepted '
-               '(bearing_monitor.io.limits.MAX_VALUES)')
-        raise InputError(msg)
+    check_limit(path, header.size, 'MAX_VALUES',
+                f'{where}the header declares shape {header.shape} ({header.size} values)')
     follow = available - 8 - len(head)
     if header.nbytes != follow:
         problem = (f'truncated: {follow} bytes follow the header' if header.nbytes > follow
@@ -202,15 +199,9 @@ def _check_samples(path: pathlib.Path, headers: dict[str, ArrayHeader]) -> None:
             raise InputError(msg)
     first = next(iter(headers.values())).shape
     channels = len(headers) if len(headers) > 1 else (min(first) if len(first) == 2 else 1)
-    if channels > limits.MAX_CHANNELS:
-        msg = (f'{shown(path)}: {channels} channels, more than the {limits.MAX_CHANNELS} '
-               'accepted (bearing_monitor.io.limits.MAX_CHANNELS)')
-        raise InputError(msg)
+    check_limit(path, channels, 'MAX_CHANNELS', f'{channels} channels')
     total = sum(h.size for h in headers.values())
-    if total > limits.MAX_VALUES:
-        msg = (f'{shown(path)}: {total} samples, more than the {limits.MAX_VALUES} accepted '
-               '(bearing_monitor.io.limits.MAX_VALUES)')
-        raise InputError(msg)
+    check_limit(path, total, 'MAX_VALUES', f'{total} samples')
 
 
 def _orient(arr: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
@@ -280,10 +271,7 @@ def _directory_size(fh: IO[bytes], size: int) -> int:
 def _members(path: pathlib.Path, zf: zipfile.ZipFile) -> dict[str, zipfile.ZipInfo]:
     """The archive's ``.npy`` members by key, checked for count, names and expanded size."""
     infos = zf.infolist()
-    if len(infos) > limits.MAX_ENTRIES:
-        msg = (f'{shown(path)}: {len(infos)} archive members, more than the '
-               f'{limits.MAX_ENTRIES} accepted (bearing_monitor.io.limits.MAX_ENTRIES)')
-        raise InputError(msg)
+    check_limit(path, len(infos), 'MAX_ENTRIES', f'{len(infos)} archive members')
     members: dict[str, zipfile.ZipInfo] = {}
     for info in infos:
         key = info.filename[:-4]
@@ -294,11 +282,8 @@ def _members(path: pathlib.Path, zf: zipfile.ZipFile) -> dict[str, zipfile.ZipIn
             raise InputError(msg)
         members[key] = info
     expanded = sum(i.file_size for i in infos)
-    if expanded > limits.MAX_EXPANDED_BYTES:
-        msg = (f'{shown(path)}: the archive expands to {expanded} bytes, more than the '
-               f'{limits.MAX_EXPANDED_BYTES} accepted '
-               '(bearing_monitor.io.limits.MAX_EXPANDED_BYTES)')
-        raise InputError(msg)
+    check_limit(path, expanded, 'MAX_EXPANDED_BYTES',
+                f'the archive expands to {expanded} bytes')
     return members
 
 
@@ -416,11 +401,8 @@ def read_npz(path: pathlib.Path, *, fs_hz: float | None = None) -> FileContents:
             msg = _unreadable(path, 'empty file')
             raise InputError(msg)
         directory = _directory_size(fh, size)
-        if directory > limits.MAX_ZIP_DIRECTORY_BYTES:
-            msg = (f'{shown(path)}: an archive directory of {directory} bytes, more than the '
-                   f'{limits.MAX_ZIP_DIRECTORY_BYTES} accepted '
-                   '(bearing_monitor.io.limits.MAX_ZIP_DIRECTORY_BYTES)')
-            raise InputError(msg)
+        check_limit(path, directory, 'MAX_ZIP_DIRECTORY_BYTES',
+                    f'an archive directory of {directory} bytes')
         try:
             with zipfile.ZipFile(fh) as zf:
                 return _read_archive(path, zf, fs_hz)

@@ -33,7 +33,7 @@ import numpy.typing as npt
 from bearing_monitor.errors import InputError
 from bearing_monitor.io import limits
 from bearing_monitor.io.contents import FileContents
-from bearing_monitor.io.files import open_regular, shown
+from bearing_monitor.io.files import check_limit, open_regular, too_many, unreadable
 
 __all__ = ['WavFormat', 'read_wav']
 
@@ -45,7 +45,7 @@ _RF64_UNKNOWN = 0xFFFFFFFF
 
 
 def _bad(path: pathlib.Path, problem: str) -> str:
-    return f'{shown(path)}: not a readable WAV file ({problem})'
+    return unreadable(path, 'WAV', problem)
 
 
 @dataclass(frozen=True)
@@ -138,10 +138,7 @@ def parse_fmt(path: pathlib.Path, body: bytes, order: str) -> WavFormat:
     if channels == 0:
         msg = _bad(path, '0 channels')
         raise InputError(msg)
-    if channels > limits.MAX_CHANNELS:
-        msg = (f'{shown(path)}: {channels} channels, more than the {limits.MAX_CHANNELS} '
-               'accepted (bearing_monitor.io.limits.MAX_CHANNELS)')
-        raise InputError(msg)
+    check_limit(path, channels, 'MAX_CHANNELS', f'{channels} channels')
     if rate == 0:
         msg = _bad(path, 'a sample rate of 0 Hz')
         raise InputError(msg)
@@ -215,8 +212,7 @@ def find_data(path: pathlib.Path, fh: BinaryIO, size: int) -> tuple[WavFormat, i
                 raise InputError(msg)
             fmt = parse_fmt(path, fh.read(min(csize, 64)), order)
         fh.seek(pos + 8 + csize + csize % 2)  # chunks are padded to an even size
-    msg = (f'{shown(path)}: more than {limits.MAX_ENTRIES} chunks before the data chunk '
-           '(bearing_monitor.io.limits.MAX_ENTRIES)')
+    msg = too_many(path, 'MAX_ENTRIES', 'chunks before the data chunk')
     raise InputError(msg)
 
 
@@ -279,10 +275,7 @@ def read_wav(path: pathlib.Path) -> FileContents:
             msg = _bad(path, f'a data chunk of {nbytes} bytes is not a whole number of '
                              f'{fmt.block_align}-byte frames')
             raise InputError(msg)
-        if nbytes // fmt.width > limits.MAX_VALUES:
-            msg = (f'{shown(path)}: {nbytes // fmt.width} samples, more than the '
-                   f'{limits.MAX_VALUES} accepted (bearing_monitor.io.limits.MAX_VALUES)')
-            raise InputError(msg)
+        check_limit(path, nbytes // fmt.width, 'MAX_VALUES', f'{nbytes // fmt.width} samples')
         if nbytes == 0:
             msg = _bad(path, 'no samples: the data chunk is empty')
             raise InputError(msg)

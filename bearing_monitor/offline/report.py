@@ -15,7 +15,7 @@ from bearing_monitor.core.diagnosis.recording import Recording
 from bearing_monitor.core.physics.bearing import BearingGeometry, bearing_preset
 from bearing_monitor.errors import InputError
 
-__all__ = ['make_dir', 'write_report']
+__all__ = ['make_dir', 'save_figure', 'write_report']
 
 #: Colour of each fault kind's bands in the envelope-spectrum figure.
 KIND_COLOURS = {'outer_race': 'tab:red', 'inner_race': 'tab:green', 'ball': 'tab:purple',
@@ -32,6 +32,16 @@ def make_dir(out: pathlib.Path, flag: str = '--report') -> None:
     except OSError as exc:
         msg = f'{flag} {out}: cannot create the directory ({exc.strerror or exc})'
         raise InputError(msg) from None
+
+
+def save_figure(fig: Any, path: pathlib.Path) -> pathlib.Path:
+    """Lay ``fig`` out, write it to ``path`` (90 dpi) and close it; the path."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 def _rejected(ax: Any, ch: ChannelAnalysis, what: str) -> None:
@@ -62,10 +72,7 @@ def _figure(path: pathlib.Path, chans: Sequence[ChannelAnalysis], panel: _Panel,
     for ax, ch in zip(axes[:, 0], chans, strict=True):
         panel(ax, ch)
     axes[-1, 0].set_xlabel(xlabel)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _kurtogram_panel(ax: Any, ch: ChannelAnalysis) -> None:

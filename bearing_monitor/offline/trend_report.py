@@ -27,7 +27,7 @@ import numpy.typing as npt
 from bearing_monitor.core.health.indicators import INDICATORS
 from bearing_monitor.core.health.tracker import HealthState
 from bearing_monitor.history.db import HistoryRow
-from bearing_monitor.offline.report import make_dir
+from bearing_monitor.offline.report import make_dir, save_figure
 
 __all__ = ['LifeSeries', 'series_from_rows', 'series_from_states', 'write_trend_report']
 
@@ -123,13 +123,26 @@ def _pyplot() -> Any:
     return plt
 
 
+def _span(s: LifeSeries) -> float:
+    """Time of the last row, s (0 without rows)."""
+    return float(s.t_s[-1]) if s.t_s.size else 0.0
+
+
+def _label(ax: Any, unit: str, ylabel: str, title: str, legend_loc: str) -> None:
+    """Axis labels, title and legend of a one-axes figure against time."""
+    ax.set_xlabel(f'time [{unit}]')
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8, loc=legend_loc)
+
+
 def _safe(name: str) -> str:
     return re.sub(r'[^A-Za-z0-9_.-]+', '_', name) or 'bearing'
 
 
 def _health_figure(path: pathlib.Path, s: LifeSeries, title: str) -> pathlib.Path:
     plt = _pyplot()
-    k, unit = _unit(float(s.t_s[-1]) if s.t_s.size else 0.0)
+    k, unit = _unit(_span(s))
     fig, ax = plt.subplots(figsize=(10, 4))
     ax.plot(s.t_s / k, s.health_index, lw=1.0, label='health index (smoothed)')
     for key, colour in (('warn', 'tab:orange'), ('error', 'tab:red'), ('failure', 'black')):
@@ -139,19 +152,13 @@ def _health_figure(path: pathlib.Path, s: LifeSeries, title: str) -> pathlib.Pat
         ax.axvline(s.onset_s / k, color='tab:orange', lw=1.2,
                    label=f'onset {s.onset_s / k:.2f} {unit}' + (f' ({s.moved})' if s.moved
                                                                  else ''))
-    ax.set_xlabel(f'time [{unit}]')
-    ax.set_ylabel('ln(value / baseline)')
-    ax.set_title(f'{title}: health index', fontsize=10)
-    ax.legend(fontsize=8, loc='upper left')
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    _label(ax, unit, 'ln(value / baseline)', f'{title}: health index', 'upper left')
+    return save_figure(fig, path)
 
 
 def _indicator_figure(path: pathlib.Path, s: LifeSeries, title: str) -> pathlib.Path:
     plt = _pyplot()
-    k, unit = _unit(float(s.t_s[-1]) if s.t_s.size else 0.0)
+    k, unit = _unit(_span(s))
     channels = sorted({name.rpartition('.')[0] for name in s.indicators})
     fig, axes = plt.subplots(len(channels) + 1, 1, figsize=(10, 2.6 * (len(channels) + 1)),
                              squeeze=False)
@@ -180,15 +187,12 @@ def _indicator_figure(path: pathlib.Path, s: LifeSeries, title: str) -> pathlib.
     axes[0, 0].set_title(f'{title}: indicators (v0: median of the first {_REFERENCE_ROWS} '
                          'rows)', fontsize=10)
     axes[-1, 0].set_xlabel(f'time [{unit}]')
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _rul_figure(path: pathlib.Path, s: LifeSeries, title: str) -> pathlib.Path:
     plt = _pyplot()
-    span = float(s.t_s[-1]) if s.t_s.size else 0.0
+    span = _span(s)
     k, unit = _unit(span)
     fig, ax = plt.subplots(figsize=(10, 4))
     t = s.t_s / k
@@ -206,14 +210,9 @@ def _rul_figure(path: pathlib.Path, s: LifeSeries, title: str) -> pathlib.Path:
         ax.axvline(s.onset_s / k, color='tab:orange', lw=1.0, label='onset')
     if np.any(np.isfinite(s.rul_high_s) & (s.rul_high_s > 0)):
         ax.set_yscale('log')
-    ax.set_xlabel(f'time [{unit}]')
-    ax.set_ylabel(f'remaining useful life [{unit}]')
-    ax.set_title(f'{title}: remaining useful life', fontsize=10)
-    ax.legend(fontsize=8, loc='upper right')
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    _label(ax, unit, f'remaining useful life [{unit}]', f'{title}: remaining useful life',
+           'upper right')
+    return save_figure(fig, path)
 
 
 def write_trend_report(out: pathlib.Path, series: Sequence[LifeSeries], *,

@@ -30,7 +30,7 @@ from bearing_monitor.core.config import param, validate
 from bearing_monitor.core.health.indicators import IndicatorConfig, window_indicators
 from bearing_monitor.core.health.prior import PrognosticsPrior, load_prior
 from bearing_monitor.core.health.tracker import HealthState, HealthTracker, TrackerConfig
-from bearing_monitor.core.stream.blocks import AccelBlock, RigInfo
+from bearing_monitor.core.stream.blocks import AccelBlock, RigInfo, channel_rows
 from bearing_monitor.core.stream.windows import StreamConfig, StreamCounters, Window, WindowBuffer
 from bearing_monitor.core.vocabulary import Level
 from bearing_monitor.errors import InputError
@@ -324,12 +324,11 @@ class HealthStage:
     def _row(self, name: str, rig: RigInfo, window: Window, t_s: float,
              scale: float) -> BearingHealth:
         chans = tuple(rig.bearings[name]['channels'])
-        missing = [c for c in chans if c not in window.channel_names]
+        idx, missing = channel_rows(window.channel_names, chans)
         if missing:
             msg = (f'channels {missing} of bearing {name} are not in the stream '
                    f'{list(window.channel_names)}')
             raise InputError(msg)
-        idx = [window.channel_names.index(c) for c in chans]
         x = window.data[idx] * scale
         ind = dict(window_indicators(x, fs_hz=window.fs_hz, channels=chans,
                                      shaft_hz=rig.shaft_hz, bearing=rig.geometry(name),

@@ -12,7 +12,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, String
-from support import REPO, level_name, listen, spin_until, status_values
+from support import REPO, level_name, listen, nodes_on, spin_until, status_values
 
 from bearing_monitor import msgs
 from bearing_monitor.core.physics.simulator import Simulator, SimulatorConfig
@@ -78,10 +78,7 @@ def test_outer_race_through_one_imu_topic_per_bearing(ros) -> None:
         bearing_channels=['front_imu_x,front_imu_y', 'rear_imu_x,rear_imu_y'],
         shaft_speed_hz=config.shaft_speed_hz, diagnostics_period_s=0.2)
     env, diag, src = EnvelopeNode(), DiagnosisNode(), rclpy.create_node('imu_source')
-    nodes = (adapter, env, diag, src)
-    for node in nodes:
-        ros.add_node(node)
-    try:
+    with nodes_on(ros, adapter, env, diag, src):
         front = src.create_publisher(Imu, 'front/imu', RELIABLE)
         rear = src.create_publisher(Imu, 'rear/imu', RELIABLE)
         windows = listen(src, String, topics.WINDOW_STATUS)
@@ -120,9 +117,6 @@ def test_outer_race_through_one_imu_topic_per_bearing(ros) -> None:
         assert level_name(st) == 'OK', st.message
         values = status_values(st)
         assert values['/front/imu rate_hz'] == '4000' and values['/rear/imu gaps'] == '0'
-    finally:
-        for node in nodes:
-            node.destroy_node()
 
 
 def test_best_effort_publisher_is_analysed(ros) -> None:
@@ -133,9 +127,7 @@ def test_best_effort_publisher_is_analysed(ros) -> None:
         int(1.1 * FS))
     adapter = adapter_node(input_reliability='best_effort')
     env, src = EnvelopeNode(), rclpy.create_node('imu_source')
-    for node in (adapter, env, src):
-        ros.add_node(node)
-    try:
+    with nodes_on(ros, adapter, env, src):
         pub = src.create_publisher(Imu, 'imu', qos_profile_sensor_data)
         windows = listen(src, String, topics.WINDOW_STATUS)
         rigs = listen(src, String, topics.RIG, msgs.latched_qos())
@@ -149,9 +141,6 @@ def test_best_effort_publisher_is_analysed(ros) -> None:
         assert spin_until(ros, lambda: rigs and decode_rig(rigs[-1]).sample_rate_hz == FS, 5.0)
         assert decode_rig(rigs[-1]).bearings == {
             'bearing': {'preset': '6206', 'channels': ('imu_x', 'imu_y', 'imu_z')}}
-    finally:
-        for node in (adapter, env, src):
-            node.destroy_node()
 
 
 def test_reliable_setting_matches_reliable_publishers_only(ros) -> None:
@@ -161,9 +150,7 @@ def test_reliable_setting_matches_reliable_publishers_only(ros) -> None:
                            diagnostics_period_s=0.1, imu_topics=['imu', 'imu_be'],
                            bearing_channels=['imu_x,imu_y,imu_z,imu_be_x'])
     src = rclpy.create_node('imu_source')
-    for node in (adapter, src):
-        ros.add_node(node)
-    try:
+    with nodes_on(ros, adapter, src):
         reliable = src.create_publisher(Imu, 'imu', RELIABLE)
         best_effort = src.create_publisher(Imu, 'imu_be', qos_profile_sensor_data)
         blocks = listen(src, Float32MultiArray, topics.ACCEL)
@@ -186,18 +173,13 @@ def test_reliable_setting_matches_reliable_publishers_only(ros) -> None:
             best_effort.publish(imu_msg(T0_NS + k * STEP_NS, *a[k]))
         assert spin_until(ros, lambda: received(adapter, '/imu') >= 128, 10.0)
         assert received(adapter, '/imu_be') == 0 and blocks == []
-    finally:
-        for node in (adapter, src):
-            node.destroy_node()
 
 
 def test_reliable_publisher_blocks_carry_the_samples(ros) -> None:
     adapter = adapter_node(input_reliability='reliable', block_samples=64, axes=['z', 'x'],
                            bearing_channels=['imu_z,imu_x'])
     src = rclpy.create_node('imu_source')
-    for node in (adapter, src):
-        ros.add_node(node)
-    try:
+    with nodes_on(ros, adapter, src):
         pub = src.create_publisher(Imu, 'imu', RELIABLE)
         blocks = listen(src, Float32MultiArray, topics.ACCEL)
         assert spin_until(ros, lambda: pub.get_subscription_count() >= 1, 10.0)
@@ -220,9 +202,6 @@ def test_reliable_publisher_blocks_carry_the_samples(ros) -> None:
         assert not r.successful and 'read-only' in r.reason
         assert adapter.set_parameters([Parameter('shaft_speed_hz', value=20.0)])[0].successful
         assert adapter.stage.rig.shaft_hz == 20.0
-    finally:
-        for node in (adapter, src):
-            node.destroy_node()
 
 
 def test_the_params_file_gives_the_settings_defaults(ros) -> None:

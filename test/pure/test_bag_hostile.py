@@ -8,20 +8,16 @@ the bag may appear. The limits are in test_bag_limits.py.
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import json
 import os
 import pathlib
 import re
 import stat
-import sys
-from collections.abc import Iterator
 from typing import Any
 
-import numpy as np
 import pytest
-import yaml
+from bag_helpers import ACCEL, ACCEL_TYPE, STRING, list_files, opened_files, small_bag
 from mcap.writer import CompressionType, Writer
 from support import SAMPLES
 
@@ -30,49 +26,18 @@ from bearing_monitor.bag import repair
 from bearing_monitor.bag import writer as writer_module
 from bearing_monitor.bag.reader import open_bag
 from bearing_monitor.bag.repair import repair_bag
-from bearing_monitor.bag.stream import read_stream, string_cdr, write_stream_bag
+from bearing_monitor.bag.stream import read_stream, string_cdr
 from bearing_monitor.bag.typestore import type_definition
 from bearing_monitor.bag.writer import BagWriteError, BagWriter
 from bearing_monitor.errors import InputError
 from bearing_monitor.wire import topics
 
-ACCEL = topics.in_namespace(topics.ACCEL)  # the absolute name a bag holds
-ACCEL_TYPE = topics.TOPIC_TYPES[topics.ACCEL]
-STRING = 'std_msgs/msg/String'
-FS = 1000.0
-NAMES = ('s1', 's2')
-RIG = {'shaft_hz': 25.0, 'sample_rate_hz': FS, 'channels': list(NAMES), 'units': 'm/s^2',
-       'bearings': {'front': {'preset': '6206', 'channels': list(NAMES)}}, 'source': 'test'}
-
 # ------------------------------------------------------------------ helpers
-_OPENED: list[str] | None = None
-
-
-def _audit(event: str, args: tuple[Any, ...]) -> None:
-    if event == 'open' and _OPENED is not None and isinstance(args[0], (str, bytes, os.PathLike)):
-        _OPENED.append(os.path.realpath(os.fsdecode(args[0])))
-
-
-sys.addaudithook(_audit)
-
-
-@contextlib.contextmanager
-def opened_files() -> Iterator[list[str]]:
-    """Every file path (resolved) this process opens inside the block."""
-    global _OPENED  # noqa: PLW0603 (the audit hook cannot be removed, only gated)
-    _OPENED = []
-    try:
-        yield _OPENED
-    finally:
-        _OPENED = None
-
 
 @pytest.fixture
 def bag(tmp_path: pathlib.Path) -> pathlib.Path:
     """A 2 s bag: 20 accel blocks of 100 samples, rig at 1 Hz (22 messages)."""
-    x = np.random.default_rng(1).standard_normal((2, 2000))
-    return write_stream_bag(tmp_path / 'bag', x, fs_hz=FS, channel_names=NAMES, rig=RIG,
-                            block_samples=100)
+    return small_bag(tmp_path)
 
 
 @pytest.fixture
@@ -82,15 +47,6 @@ def bait(tmp_path: pathlib.Path) -> pathlib.Path:
         w.add_topic('/secret', STRING)
         w.write('/secret', 1, string_cdr('secret'))
     return tmp_path / 'outside' / 'outside_0.mcap'
-
-
-def _list_files(bag: pathlib.Path, entries: list[str]) -> pathlib.Path:
-    """Set ``relative_file_paths`` of the bag's metadata.yaml; its path."""
-    meta = bag / 'metadata.yaml'
-    doc = yaml.safe_load(meta.read_text())
-    doc['rosbag2_bagfile_information']['relative_file_paths'] = entries
-    meta.write_text(yaml.safe_dump(doc, sort_keys=False))
-    return meta
 
 
 def _listing(d: pathlib.Path) -> dict[str, bytes | str]:
@@ -129,7 +85,7 @@ def test_entries_leaving_the_folder_are_refused(bag: pathlib.Path, bait: pathlib
                                                 capsys: pytest.CaptureFixture[str]) -> None:
     entry = {'dots': '../outside/outside_0.mcap', 'etc_passwd': '../../../../etc/passwd',
              'absolute': str(bait)}[kind]
-    meta = _list_files(bag, ['bag_0.mcap', entry])
+    meta = list_files(bag, ['bag_0.mcap', entry])
     why = ("contains '..', leading outside the bag folder" if kind != 'absolute'
            else 'is an absolute path, outside the bag folder')
     expected = f'{meta}: relative_file_paths entry {entry!r} {why}; refused'
@@ -151,7 +107,7 @@ def test_symlinks_resolving_outside_are_refused(bag: pathlib.Path, bait: pathlib
     os.symlink(bait, bag / 'bag_1.mcap')
     os.symlink(bait.parent, bag / 'sub')
     os.symlink(bait, bag / 'sneaky.mcap')  # not listed: found in the folder
-    meta = _list_files(bag, ['bag_0.mcap', 'bag_1.mcap', 'sub/outside_0.mcap'])
+    meta = list_files(bag, ['bag_0.mcap', 'bag_1.mcap', 'sub/outside_0.mcap'])
     target = os.path.realpath(bait)
     expected = [
         f"{meta}: relative_file_paths entry 'bag_1.mcap' resolves outside the bag folder, to "
@@ -179,7 +135,7 @@ def test_fifos_inside_are_refused_without_blocking(bag: pathlib.Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     os.mkfifo(bag / 'bag_1.mcap')
     os.mkfifo(bag / 'extra.mcap')  # not listed
-    meta = _list_files(bag, ['bag_0.mcap', 'bag_1.mcap'])
+    meta = list_files(bag, ['bag_0.mcap', 'bag_1.mcap'])
     expected = [f"{meta}: relative_file_paths entry 'bag_1.mcap' is a FIFO, not a regular "
                 'file; refused',
                 f'{bag / "extra.mcap"}: is a FIFO, not a regular file; refused']
@@ -216,7 +172,7 @@ def test_a_device_inside_is_refused(bag: pathlib.Path) -> None:
         os.mknod(bag / 'bag_1.mcap', 0o600 | stat.S_IFCHR, os.makedev(1, 5))  # /dev/zero
     except PermissionError:
         pytest.skip('creating a device node needs CAP_MKNOD')
-    meta = _list_files(bag, ['bag_0.mcap', 'bag_1.mcap'])
+    meta = list_files(bag, ['bag_0.mcap', 'bag_1.mcap'])
     problems, _ = _read_all(bag)
     assert problems == [f"{meta}: relative_file_paths entry 'bag_1.mcap' is a character "
                         'device, not a regular file; refused']

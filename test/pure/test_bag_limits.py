@@ -14,10 +14,9 @@ import pathlib
 import struct
 import tracemalloc
 
-import numpy as np
 import pytest
-import yaml
 import zstandard
+from bag_helpers import ACCEL, ACCEL_TYPE, STRING, list_files, small_bag
 
 from bearing_monitor.bag import mcap_scan
 from bearing_monitor.bag.limits import (
@@ -29,32 +28,13 @@ from bearing_monitor.bag.limits import (
     MAX_RECORD_BYTES,
 )
 from bearing_monitor.bag.reader import open_bag
-from bearing_monitor.bag.stream import string_cdr, write_stream_bag
-from bearing_monitor.wire import topics
-
-ACCEL = topics.in_namespace(topics.ACCEL)  # the absolute name a bag holds
-ACCEL_TYPE = topics.TOPIC_TYPES[topics.ACCEL]
-STRING = 'std_msgs/msg/String'
-FS = 1000.0
-NAMES = ('s1', 's2')
-RIG = {'shaft_hz': 25.0, 'sample_rate_hz': FS, 'channels': list(NAMES), 'units': 'm/s^2',
-       'bearings': {'front': {'preset': '6206', 'channels': list(NAMES)}}, 'source': 'test'}
+from bearing_monitor.bag.stream import string_cdr
 
 
 @pytest.fixture
 def bag(tmp_path: pathlib.Path) -> pathlib.Path:
     """A 2 s bag: 20 accel blocks of 100 samples, rig at 1 Hz (22 messages)."""
-    x = np.random.default_rng(1).standard_normal((2, 2000))
-    return write_stream_bag(tmp_path / 'bag', x, fs_hz=FS, channel_names=NAMES, rig=RIG,
-                            block_samples=100)
-
-
-def _list_files(bag: pathlib.Path, entries: list[str]) -> pathlib.Path:
-    meta = bag / 'metadata.yaml'
-    doc = yaml.safe_load(meta.read_text())
-    doc['rosbag2_bagfile_information']['relative_file_paths'] = entries
-    meta.write_text(yaml.safe_dump(doc, sort_keys=False))
-    return meta
+    return small_bag(tmp_path)
 
 
 # ------------------------------------------------------------------ MCAP records
@@ -301,7 +281,7 @@ def test_metadata_and_files_disagreeing_on_a_type_is_a_problem(bag: pathlib.Path
 
 
 def test_an_entry_listed_twice_is_read_once(bag: pathlib.Path) -> None:
-    meta = _list_files(bag, ['bag_0.mcap', './bag_0.mcap'])
+    meta = list_files(bag, ['bag_0.mcap', './bag_0.mcap'])
     b = open_bag(bag)
     b.scan()
     assert b.problems == [f"{meta}: lists './bag_0.mcap' more than once; read once"]

@@ -19,16 +19,17 @@ import os
 import pathlib
 import shutil
 import struct
-import sys
 import tempfile
 import zlib
 from collections.abc import Iterator
 from typing import Any
 
+import bag_helpers
 import numpy as np
 import pytest
 import yaml
 import zstandard
+from bag_helpers import FS, NAMES, opened_files
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -41,37 +42,12 @@ from bearing_monitor.commands.bag import bag_summary
 from bearing_monitor.errors import InputError
 
 MAGIC = b'\x89MCAP0\r\n'
-FS = 1000.0
-NAMES = ('s1', 's2')
-RIG = {'shaft_hz': 25.0, 'sample_rate_hz': FS, 'channels': list(NAMES), 'units': 'm/s^2',
-       'bearings': {'front': {'preset': '6206', 'channels': list(NAMES)}}, 'source': 'prop'}
+RIG = dict(bag_helpers.RIG, source='prop')
 
 
 def _settings(n: int) -> Any:
     return settings(max_examples=n, derandomize=True, deadline=None, database=None,
                     suppress_health_check=[HealthCheck.too_slow])
-
-
-# ------------------------------------------------------------------ audit of opened files
-_OPENED: list[str] | None = None
-
-
-def _audit(event: str, args: tuple[Any, ...]) -> None:
-    if event == 'open' and _OPENED is not None and isinstance(args[0], (str, bytes, os.PathLike)):
-        _OPENED.append(os.path.realpath(os.fsdecode(args[0])))
-
-
-sys.addaudithook(_audit)
-
-
-@contextlib.contextmanager
-def _opened() -> Iterator[list[str]]:
-    global _OPENED  # noqa: PLW0603 (an audit hook cannot be removed, only gated)
-    _OPENED = []
-    try:
-        yield _OPENED
-    finally:
-        _OPENED = None
 
 
 # ------------------------------------------------------------------ the valid bag and a bait
@@ -155,7 +131,7 @@ def _read(bag: pathlib.Path) -> list[tuple[str, bytes]]:
 
 def _check(world: _World, bag: pathlib.Path) -> list[tuple[str, bytes]]:
     """:func:`_read` under the audit: no file outside ``bag`` opened, no bait message."""
-    with _opened() as opened:
+    with opened_files() as opened:
         got = _read(bag)
     root = os.path.realpath(bag)
     outside = [p for p in opened if os.path.commonpath([root, p]) != root]

@@ -182,7 +182,7 @@ class Process:
     """A child run inside a host: output to ``log``, or stdout lines kept in ``lines``.
 
     Stopped with SIGINT and waited on with a timeout (terminate, then kill,
-    only past it), as ``support.Child``.
+    only past it), as ``support.Child``: both by ``support.stop_process``.
     """
 
     def __init__(self, host: Host, argv: Sequence[str], *, env: dict[str, str],
@@ -210,18 +210,12 @@ class Process:
         return self.log.read_text(errors='replace')
 
     def stop(self, timeout_s: float = 15.0) -> int:
-        """SIGINT, wait; the exit code."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-        try:
-            code = self.proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            self.proc.terminate()
-            try:
-                code = self.proc.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                code = self.proc.wait(timeout=5.0)
+        """SIGINT, wait; the exit code (``support.stop_process``)."""
+        # imported here: test_two_hosts.py also runs as the listener script, which
+        # imports this module with only test/system (not test/) on sys.path
+        from support import stop_process
+
+        code = stop_process(self.proc, signal.SIGINT, timeout_s)
         if self._pump is not None:
             self._pump.join(timeout=5.0)
         self._log.close()

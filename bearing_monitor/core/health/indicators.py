@@ -359,6 +359,25 @@ class IndicatorTable:
         return IndicatorTable(self.t_s[idx], self.names, self.values[idx])
 
 
+def _named_indicators(x: npt.ArrayLike, channels: Sequence[str], *, snapshots: bool,
+                      fs_hz: float, shaft_hz: float | None, bearing: BearingGeometry,
+                      config: IndicatorConfig
+                      ) -> tuple[tuple[str, ...], npt.NDArray[np.float64]]:
+    """The channel names and :func:`compute_indicators` of ``x``, one row per channel.
+
+    ``x`` is (n, C, N) snapshots or, without ``snapshots``, one (C, N)
+    window; InputError unless C is the number of ``channels``.
+    """
+    channels = tuple(str(c) for c in channels)
+    values = compute_indicators(x, fs_hz=fs_hz, shaft_hz=shaft_hz, bearing=bearing,
+                                config=config)
+    lead, ndim = ('n, ', 3) if snapshots else ('', 2)
+    if values.ndim != ndim or values.shape[-2] != len(channels):
+        msg = f'x must have shape ({lead}{len(channels)}, N) for channels {channels}'
+        raise InputError(msg)
+    return channels, values
+
+
 def indicator_table(x: npt.ArrayLike, *, t_s: npt.ArrayLike, fs_hz: float,
                     channels: Sequence[str], shaft_hz: float | None = None,
                     bearing: BearingGeometry = PRONOSTIA_BEARING,
@@ -368,12 +387,8 @@ def indicator_table(x: npt.ArrayLike, *, t_s: npt.ArrayLike, fs_hz: float,
     Parameters are those of :func:`compute_indicators`, plus the snapshot
     times ``t_s`` (s) and the C ``channels`` names.
     """
-    channels = tuple(str(c) for c in channels)
-    values = compute_indicators(x, fs_hz=fs_hz, shaft_hz=shaft_hz, bearing=bearing,
-                                config=config)
-    if values.ndim != 3 or values.shape[1] != len(channels):
-        msg = f'x must have shape (n, {len(channels)}, N) for channels {channels}'
-        raise InputError(msg)
+    channels, values = _named_indicators(x, channels, snapshots=True, fs_hz=fs_hz,
+                                         shaft_hz=shaft_hz, bearing=bearing, config=config)
     t = np.asarray(t_s, dtype=np.float64)
     if t.shape != (values.shape[0],):
         msg = f't_s must hold one time per snapshot ({values.shape[0]}) (got shape {t.shape})'
@@ -386,10 +401,6 @@ def window_indicators(x: npt.ArrayLike, *, fs_hz: float, channels: Sequence[str]
                       bearing: BearingGeometry = PRONOSTIA_BEARING,
                       config: IndicatorConfig = _DEFAULT_CONFIG) -> Mapping[str, float]:
     """Indicators of one live (C, N) window as ``{'<channel>.<indicator>': value}``."""
-    channels = tuple(str(c) for c in channels)
-    values = compute_indicators(x, fs_hz=fs_hz, shaft_hz=shaft_hz, bearing=bearing,
-                                config=config)
-    if values.ndim != 2 or values.shape[0] != len(channels):
-        msg = f'x must have shape ({len(channels)}, N) for channels {channels}'
-        raise InputError(msg)
+    channels, values = _named_indicators(x, channels, snapshots=False, fs_hz=fs_hz,
+                                         shaft_hz=shaft_hz, bearing=bearing, config=config)
     return dict(zip(indicator_names(channels), values.ravel().tolist(), strict=True))
