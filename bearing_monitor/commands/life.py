@@ -69,8 +69,12 @@ class LiveNodes:
         import rclpy
         from rclpy.executors import ExternalShutdownException
 
-        self.interrupted = kind is not None and issubclass(
-            kind, (KeyboardInterrupt, ExternalShutdownException))
+        # rclpy's SIGINT handler shuts the context down; a spin_once that starts just
+        # after that fails with an RCLError ('context is not valid') rather than
+        # ExternalShutdownException: an error once the context is down is that Ctrl-C
+        self.interrupted = kind is not None and (
+            issubclass(kind, (KeyboardInterrupt, ExternalShutdownException))
+            or not rclpy.ok())
         if self.interrupted:
             print('demo: interrupted', file=sys.stderr)
         self.executor.shutdown()

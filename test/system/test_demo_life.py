@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 from support import run_cli
@@ -34,3 +35,23 @@ def test_demo_life_refuses_a_healthy_bearing(ros_domain) -> None:
     assert out.stderr.strip() == ('bearing-monitor demo: --life grows a front defect in the '
                                   'contact model: use a --fault other than none and --model '
                                   'contact')
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize('argv', [['demo', '--duration', '60'],
+                                  ['demo', '--life', '10', '--time-to-failure', '600']])
+def test_ctrl_c_stops_a_demo_with_130_and_no_traceback(ros_domain, argv) -> None:
+    """SIGINT while the nodes spin: 'demo: interrupted', exit 130, never an RCLError
+    traceback (rclpy's handler shuts the context down between two spin_once calls)."""
+    import signal
+
+    from support import Child
+
+    for delay in (0.0, 0.35):   # two moments relative to the progress lines
+        child = Child('-m', 'bearing_monitor.cli', *argv)
+        assert child.wait_for('t=' if '--life' not in argv else '%', 60.0), child.text()
+        time.sleep(delay)
+        code = child.stop(signal.SIGINT, 20.0)
+        text = child.text()
+        assert code == 130, text[-3000:]
+        assert 'demo: interrupted' in text and 'Traceback' not in text, text[-3000:]
