@@ -105,7 +105,9 @@ class Child:
 
     def __init__(self, *args: str, env: dict[str, str] | None = None,
                  log: pathlib.Path | None = None) -> None:
-        env = dict(os.environ if env is None else env, PYTHONUNBUFFERED='1')
+        # PYTHONFAULTHANDLER: a child that crashes (SIGSEGV) leaves its Python stack in its log
+        env = dict(os.environ if env is None else env, PYTHONUNBUFFERED='1',
+                   PYTHONFAULTHANDLER='1')
         self.log = log
         self.err: list[str] = []
         self.out: list[str] = []

@@ -77,6 +77,9 @@ class LiveNodes:
             or not rclpy.ok())
         if self.interrupted:
             print('demo: interrupted', file=sys.stderr)
+            from bearing_monitor.nodes.process import await_signal_shutdown
+
+            await_signal_shutdown()
         self.executor.shutdown()
         for node in self.nodes:
             node.destroy_node()

@@ -12,15 +12,21 @@ rig, ``/rig2/simulator_node:`` keys to one.
 Do not add ``-r __ns:=...``: a namespace remap applies to every node of the
 process and would put all rigs in one namespace.
 
-benchmarks/fleet.py measures this deployment against one ``monitor``
-process per rig.
+``--executor events`` spins the nodes on rclpy's C++ events executor
+(``rclpy.experimental.EventsExecutor``) instead of ``SingleThreadedExecutor``.
+The latter rebuilds its wait set in Python for every callback, over every
+entity of every node: on the development VM a block published and taken
+cost 0.67 ms of CPU with one node in the executor and 2.5 ms with 24 (eight
+rigs); with the events executor 0.47 and 0.52 ms. benchmarks/fleet.py
+measures both against one ``monitor`` process per rig.
 """
 
 from __future__ import annotations
 
+import argparse
 import functools
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
@@ -34,10 +40,8 @@ from bearing_monitor.wire.topics import check_namespace
 
 __all__ = ['main', 'rig_factories']
 
-_USAGE = 'usage: fleet NAMESPACE [NAMESPACE ...] [--ros-args ...]'
 
-
-def rig_factories(namespaces: list[str]) -> list[Callable[[], Node]]:
+def rig_factories(namespaces: Sequence[str]) -> list[Callable[[], Node]]:
     """Node factories of one node set per namespace (simulator, envelope, diagnosis).
 
     Raises
@@ -62,16 +66,18 @@ def rig_factories(namespaces: list[str]) -> list[Callable[[], Node]]:
 def main(args: list[str] | None = None) -> int:
     """Run one node set per namespace named on the command line, in this process."""
     argv = sys.argv if args is None else args
-    words = remove_ros_args(args=argv)[1:]
-    if not words or any(w.startswith('-') for w in words):
-        print(_USAGE, file=sys.stderr)
-        return 2
+    parser = argparse.ArgumentParser(prog='fleet', description=__doc__.splitlines()[0])
+    parser.add_argument('namespaces', nargs='+', metavar='NAMESPACE', help='one per rig')
+    parser.add_argument('--executor', choices=('single', 'events'), default='single',
+                        help="rclpy's SingleThreadedExecutor (default) or the C++ events "
+                             'executor of rclpy.experimental')
+    options = parser.parse_args(remove_ros_args(args=argv)[1:])
     try:
-        factories = rig_factories(words)
+        factories = rig_factories(options.namespaces)
     except InputError as exc:
         print(f'fleet: {exc}', file=sys.stderr)
         return 2
-    return spin_nodes('fleet', factories, args)
+    return spin_nodes('fleet', factories, args, events=options.executor == 'events')
 
 
 if __name__ == '__main__':

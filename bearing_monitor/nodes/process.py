@@ -6,12 +6,13 @@ import itertools
 import re
 import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 import rclpy
 import yaml
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
@@ -26,6 +27,7 @@ from bearing_monitor.nodes.tuning import (
 __all__ = [
     'STARTUP_ERRORS',
     'RCLError',
+    'await_signal_shutdown',
     'check_params_files',
     'hold_wake_latency',
     'shut_down_while_running',
@@ -106,7 +108,7 @@ def hold_wake_latency(node: Node, settings: ProcessSettings) -> Callable[[], str
 
 
 def spin_nodes(prog: str, factories: Sequence[Callable[[], Node]],
-               args: list[str] | None = None) -> int:
+               args: list[str] | None = None, *, events: bool = False) -> int:
     """Run nodes on one single-threaded executor until SIGINT/SIGTERM: every ``main``.
 
     The Jazzy form of ros2/demos: ``rclpy.init``, spin, ``except
@@ -118,6 +120,11 @@ def spin_nodes(prog: str, factories: Sequence[Callable[[], Node]],
     while starting is one line on stderr and exit status 2; an RCLError
     raised because the context shut down under a timer (SIGTERM) is the
     normal end.
+
+    ``events=True`` spins on rclpy's C++ events executor
+    (``rclpy.experimental.EventsExecutor``) with ``spin_once`` until the
+    context shuts down: its ``spin()`` in rclpy 7.1.6 (Jazzy) serves no
+    callback and does not return on SIGINT, while ``spin_once`` does both.
     """
     argv = sys.argv if args is None else args
     try:
@@ -128,7 +135,7 @@ def spin_nodes(prog: str, factories: Sequence[Callable[[], Node]],
         return 2
     keep_heap()
     nodes: list[Node] = []
-    executor = SingleThreadedExecutor()
+    executor = _events_executor() if events else SingleThreadedExecutor()
     started = False
     try:
         for factory in factories:
@@ -136,9 +143,13 @@ def spin_nodes(prog: str, factories: Sequence[Callable[[], Node]],
             executor.add_node(nodes[-1])
         started = True
         freeze_startup_objects()
-        executor.spin()
+        if events:
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+        else:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        await_signal_shutdown()
     except STARTUP_ERRORS as exc:
         if not started:
             print(startup_error_line(prog, exc), file=sys.stderr)
@@ -151,6 +162,39 @@ def spin_nodes(prog: str, factories: Sequence[Callable[[], Node]],
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+#: How long a process interrupted by a signal waits for rclpy to shut its context down, s.
+SIGNAL_SHUTDOWN_WAIT_S = 5.0
+
+
+def await_signal_shutdown(timeout_s: float = SIGNAL_SHUTDOWN_WAIT_S) -> bool:
+    """Wait until rclpy's signal thread has shut the default context down.
+
+    On SIGINT/SIGTERM rclpy's C handler first chains to Python's (which
+    raises KeyboardInterrupt in the main thread), then wakes its own thread,
+    which shuts the contexts down (``rcl_shutdown``, the middleware with
+    it). A main thread that destroys its nodes meanwhile races that
+    shutdown: 2 of the 48 node processes of 16 integration-test runs on a
+    loaded 2-core machine segfaulted on SIGINT (exit -11, faulthandler stack
+    in ``Node.destroy_node``). The context reads
+    invalid only once ``rcl_shutdown`` has finished, so waiting for that
+    orders the two. Returns False if it did not happen within ``timeout_s``
+    (a KeyboardInterrupt with rclpy's signal handlers not installed).
+    """
+    deadline = time.monotonic() + timeout_s
+    while rclpy.ok():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.002)
+    return True
+
+
+def _events_executor() -> Executor:
+    """rclpy's experimental C++ events executor (imported only when asked for)."""
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor()
 
 
 def stop_on_signals() -> dict[str, bool]:

@@ -90,6 +90,49 @@ def test_sigterm_stops_the_simulator_cleanly(ros_domain: int, tmp_path) -> None:
         assert 'Traceback' not in text and 'RCLError' not in text
 
 
+_SIGNAL_SCRIPT = r"""
+import json, os, signal, sys, time
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+from bearing_monitor.nodes.process import await_signal_shutdown
+handlers = SignalHandlerOptions.ALL if sys.argv[1] == "rclpy" else SignalHandlerOptions.NO
+rclpy.init(signal_handler_options=handlers)
+node = rclpy.create_node("signal_probe")
+node.create_publisher(__import__("std_msgs.msg").msg.String, "probe", 10)
+try:
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(5.0)
+except KeyboardInterrupt:
+    ok_at_interrupt = rclpy.ok()
+    t0 = time.monotonic()
+    waited = await_signal_shutdown(timeout_s=float(sys.argv[2]))
+    print(json.dumps({"waited": waited, "ok_after": rclpy.ok(),
+                      "wait_s": time.monotonic() - t0}))
+node.destroy_node()
+rclpy.try_shutdown()
+"""
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize('handlers, timeout_s, waited', [('rclpy', 5.0, True),
+                                                        ('none', 0.3, False)])
+def test_an_interrupted_process_waits_for_rclpy_to_shut_the_context_down(
+        ros_domain: int, handlers: str, timeout_s: float, waited: bool) -> None:
+    # KeyboardInterrupt is raised before rclpy's signal thread has shut the context down;
+    # destroying nodes meanwhile raced that shutdown (a segfault in destroy_node)
+    out = subprocess.run([sys.executable, '-c', _SIGNAL_SCRIPT, handlers, str(timeout_s)],
+                         capture_output=True, text=True, timeout=50, cwd=REPO)
+    assert out.returncode == 0, out.stderr[-3000:]
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got['waited'] is waited
+    # with rclpy's handlers the context is down once the wait returns; without them
+    # nothing shuts it down, and the wait gives up after its timeout
+    assert got['ok_after'] is (not waited)
+    assert got['wait_s'] < timeout_s + 0.5
+    if not waited:
+        assert got['wait_s'] >= timeout_s
+
+
 def test_demo_rejects_a_seed_out_of_range(ros_domain: int) -> None:
     for seed in ('-1', '99999999999'):
         out = run_cli('demo', '--seed', seed, '--json', timeout=60)
