@@ -5,7 +5,9 @@
   ``fault_frequency`` and ``/diagnostics`` are its own (outer race within
   0.5 % on the faulty rigs, OK on the healthy ones) and nothing crosses over:
   no rig's envelope node sees a lost, out-of-order or restarted block, and
-  every status name and hardware id belongs to one rig.
+  every status name and hardware id belongs to one rig. The same for two
+  rigs composed in one ``nodes.fleet`` process, on rclpy's single-threaded
+  and on its events executor (benchmarks/fleet.py's other deployments).
 * ``play --loop 5 --clock`` of ``bags/paper_outer_race`` into the envelope and
   diagnosis nodes on ``use_sim_time``: the front bearing is WARN/ERROR in every
   loop, and every loop is reported as a restart of the stream.
@@ -71,10 +73,23 @@ def _start(tmp: pathlib.Path, name: str, defect: str) -> Child:
                       log=tmp / f'{name}.log', ros_args=['-r', f'__ns:=/{name}'])
 
 
-def _check_rigs(tmp: pathlib.Path, defects: dict[str, str]) -> None:
+def _start_fleet(tmp: pathlib.Path, defects: dict[str, str], executor: str) -> dict[str, Child]:
+    """All the rigs in one ``nodes.fleet`` process (``/rigX/simulator_node:`` keys per rig)."""
+    params = tmp / 'rigs.yaml'
+    params.write_text(f'/**:\n  ros__parameters:\n    speedup: {SPEEDUP}\n' + ''.join(
+        f'/{name}/simulator_node:\n  ros__parameters:\n    front_defect: {d}\n'
+        for name, d in defects.items()))
+    args = ['-m', 'bearing_monitor.nodes.fleet', *(f'/{n}' for n in defects),
+            '--executor', executor, '--ros-args', '--params-file', str(params)]
+    return {'fleet': Child(*args, log=tmp / 'fleet.log')}
+
+
+def _check_rigs(tmp: pathlib.Path, defects: dict[str, str], executor: str = '') -> None:
+    """One monitor process per rig, or (``executor``) every rig in one fleet process."""
     rclpy.init()
     probe = Rigs(list(defects))
-    children = {name: _start(tmp, name, d) for name, d in defects.items()}
+    children = _start_fleet(tmp, defects, executor) if executor else {
+        name: _start(tmp, name, d) for name, d in defects.items()}
     try:
         # 7 simulated seconds on every rig: a fault is declared by ~2 s
         done = probe.spin_until(lambda: all(len(r) >= 12 for r in probe.rows.values()), 90.0)
@@ -89,7 +104,7 @@ def _check_rigs(tmp: pathlib.Path, defects: dict[str, str]) -> None:
         codes = {name: c.stop() for name, c in children.items()}
         probe.close()
         rclpy.try_shutdown()
-    assert codes == dict.fromkeys(defects, 0), {n: children[n].text()[-2000:] for n in codes}
+    assert codes == dict.fromkeys(children, 0), {n: children[n].text()[-2000:] for n in codes}
 
 
 def _check_one(probe: Rigs, name: str, defect: str) -> None:
@@ -119,6 +134,14 @@ def test_two_rigs_side_by_side_are_their_own(ros_domain: int, tmp_path: pathlib.
 def test_four_rigs_side_by_side_are_their_own(ros_domain: int, tmp_path: pathlib.Path) -> None:
     _check_rigs(tmp_path, {'rig1': 'outer_race', 'rig2': 'none', 'rig3': 'outer_race',
                            'rig4': 'none'})
+
+
+@pytest.mark.timeout(180)
+@pytest.mark.parametrize('executor', ['single', 'events'])
+def test_two_rigs_in_one_fleet_process_are_their_own(ros_domain: int, tmp_path: pathlib.Path,
+                                                     executor: str) -> None:
+    # the composed deployment of benchmarks/fleet.py, on either executor
+    _check_rigs(tmp_path, {'rigA': 'outer_race', 'rigB': 'none'}, executor)
 
 
 @pytest.mark.timeout(180)
