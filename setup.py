@@ -35,6 +35,7 @@ setup(
             'health_node = bearing_monitor.nodes.health_node:main',
             'monitor = bearing_monitor.nodes.monitor:main',
             'imu_adapter = bearing_monitor.nodes.imu_adapter:main',
+            'fleet = bearing_monitor.nodes.fleet:main',
         ],
     },
 )

@@ -33,9 +33,18 @@ Before the node runs it prints a reference: one simulated 4 x 10 kHz window
 analysed in this process, back to back and then idle between windows at the
 node's cadence (0.5 s).
 
+The run is private to this host and to its ROS domain: ``--domain-id`` or
+the first of 90..92 with no participant on this host (the tests draw theirs
+from 1..100), discovery on localhost. Nodes are stopped with SIGINT and
+waited for; shared-memory files of a node that had to be killed are
+removed.
+
 Usage: ``python benchmarks/pipeline.py [--seconds 20] [--max 64]
-[--deployment monitor|processes] [--cpu-wake-latency-us 0] [--compare]``;
-the last stdout line is ``{"cpu_percent", "latency_p99_ms", "max_speedup"}``.
+[--deployment monitor|processes] [--cpu-wake-latency-us 0] [--compare]
+[--domain-id ID]``; the last stdout line is ``{"cpu_percent",
+"latency_p99_ms", "max_speedup"}``. The functions without a leading
+underscore (process CPU and RSS, domain choice, stopping nodes) are shared
+with fleet.py and soak.py.
 """
 
 from __future__ import annotations
@@ -51,12 +60,151 @@ import time
 import numpy as np
 
 NODES = ('diagnosis_node', 'envelope_node', 'simulator_node')
+#: The benchmarks' ROS domains (the tests take theirs from 1..100 by pid): pipeline,
+#: fleet and soak each have their own, so that they can run side by side.
+DOMAINS = range(90, 93)
 
 
-def _cpu_s(pid: int) -> float:
+def cpu_seconds(pid: int) -> float:
+    """CPU time (utime + stime) of a process so far, s (/proc/PID/stat)."""
     with open(f'/proc/{pid}/stat') as f:
         fields = f.read().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def machine_busy_seconds() -> float:
+    """CPU time every process of the machine has used (all CPUs, /proc/stat), s."""
+    with open('/proc/stat') as f:
+        fields = [int(v) for v in f.readline().split()[1:]]
+    idle = fields[3] + fields[4]  # idle + iowait
+    return (sum(fields[:8]) - idle) / os.sysconf('SC_CLK_TCK')
+
+
+def rss_mb(pid: int) -> float:
+    """Resident set size of a process, MB (VmRSS of /proc/PID/status; nan once it exited)."""
+    try:
+        with open(f'/proc/{pid}/status') as f:
+            for line in f:
+                if line.startswith('VmRSS:'):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return float('nan')
+
+
+def _bound_udp_ports() -> set[int]:
+    ports = set()
+    for table in ('/proc/net/udp', '/proc/net/udp6'):
+        try:
+            with open(table) as f:
+                next(f)
+                ports.update(int(line.split()[1].rsplit(':', 1)[1], 16) for line in f)
+        except OSError:
+            continue
+    return ports
+
+
+def use_ros_domain(requested: int | None, candidates: range) -> int:
+    """Set ROS_DOMAIN_ID (and localhost discovery) for this process and its children.
+
+    ``requested`` (``--domain-id``) is taken as it is. Otherwise the first of
+    ``candidates`` (starting at one picked by the pid) that no participant on
+    this host uses: Fast DDS binds its UDP ports of domain d in
+    ``7400 + 250 d ... + 249`` (the RTPS port mapping), so a domain with
+    none bound is free. The tests pick their domains in 1..100 too; a
+    benchmark on a busy domain would see their nodes.
+    """
+    if requested is None:
+        bound = _bound_udp_ports()
+        start = os.getpid() % len(candidates)
+        order = [candidates[(start + i) % len(candidates)] for i in range(len(candidates))]
+        free = [d for d in order if not any(7400 + 250 * d <= p < 7650 + 250 * d
+                                            for p in bound)]
+        requested = free[0] if free else order[0]
+        if not free:
+            print(f'warning: every ROS domain of {candidates.start}..{candidates.stop - 1} is '
+                  f'in use on this host; using {requested}', file=sys.stderr, flush=True)
+    os.environ['ROS_DOMAIN_ID'] = str(requested)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return requested
+
+
+def fastdds_segments(pids: list[int]) -> set[str]:
+    """The Fast DDS shared-memory segments (/dev/shm/fastrtps_*) the processes map now.
+
+    Port files (``fastrtps_port*``) are shared by every participant of the
+    host and left alone.
+    """
+    found = set()
+    for pid in pids:
+        try:
+            with open(f'/proc/{pid}/maps') as f:
+                for line in f:
+                    path = line.rstrip('\n').split(maxsplit=5)[-1]
+                    name = os.path.basename(path)
+                    if (path.startswith('/dev/shm/fastrtps_')
+                            and not name.startswith('fastrtps_port')):
+                        found.add(path)
+        except OSError:
+            continue
+    return found
+
+
+def remove_unused_segments(segments: set[str]) -> list[str]:
+    """Delete those of ``segments`` (and their lock files) that no process maps any more.
+
+    A participant that exits cleanly removes its own segment; one that was
+    killed leaves it behind. Returns the paths removed.
+    """
+    left = {s for s in segments if os.path.exists(s)}
+    if not left:
+        return []
+    in_use = fastdds_segments([int(p) for p in os.listdir('/proc') if p.isdigit()])
+    removed = []
+    for seg in sorted(left - in_use):
+        for path in (seg, seg + '_el'):
+            try:
+                os.unlink(path)
+                removed.append(path)
+            except FileNotFoundError:
+                continue
+    return removed
+
+
+def stop_processes(procs: list[subprocess.Popen], timeout_s: float = 15.0) -> list[str]:
+    """SIGINT every process, wait ``timeout_s``; then SIGTERM, wait 5 s; kill as a last resort.
+
+    Returns the command lines of the processes that had to be killed.
+    Before any of them is signalled, the shared-memory segments they map are
+    noted; those a killed process leaves behind are removed afterwards.
+    """
+    segments = fastdds_segments([p.pid for p in procs if p.poll() is None])
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    killed = []
+    deadline = time.monotonic() + timeout_s
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.terminate()
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                # Seen once: rmw_fastrtps' destroy_participant spinning in Fast DDS'
+                # DomainParticipant::set_listener (eProsima/Fast-DDS#6513); a
+                # benchmark must still end, so the process is killed and named.
+                p.kill()
+                p.wait(timeout=5)
+                killed.append(' '.join(str(a) for a in p.args))
+                print(f'warning: {" ".join(str(a) for a in p.args[-3:])} did not stop on '
+                      'SIGINT/SIGTERM and was killed', file=sys.stderr, flush=True)
+    removed = remove_unused_segments(segments)
+    if removed:
+        print(f'removed {len(removed)} shared-memory files left by stopped nodes',
+              file=sys.stderr, flush=True)
+    return killed
 
 
 def _start(speedup: float, deployment: str, wake_us: int) -> list[subprocess.Popen]:
@@ -75,27 +223,6 @@ def _start(speedup: float, deployment: str, wake_us: int) -> list[subprocess.Pop
         procs.append(subprocess.Popen(args, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))
     return procs
-
-
-def _stop(procs: list[subprocess.Popen]) -> None:
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs:
-        try:
-            p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            p.terminate()
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                # Seen once: rmw_fastrtps' destroy_participant spinning in Fast DDS'
-                # DomainParticipant::set_listener (eProsima/Fast-DDS#6513); a
-                # benchmark must still end, so the process is killed and named.
-                p.kill()
-                p.wait(timeout=5)
-                print(f'warning: {" ".join(p.args[-3:])} did not stop on SIGINT/SIGTERM '
-                      'and was killed', file=sys.stderr, flush=True)
 
 
 class Listener:
@@ -211,14 +338,14 @@ def _run(listener: Listener, speedup: float, seconds: float, deployment: str, wa
         listener.spin(60.0, until=lambda: listener.windows > 0)  # imports, discovery
         listener.spin(warmup_s)  # a few windows in steady state
         listener.reset()
-        cpu0 = sum(_cpu_s(p.pid) for p in procs)
+        cpu0 = sum(cpu_seconds(p.pid) for p in procs)
         t0 = time.monotonic()
         listener.spin(seconds)
         wall = time.monotonic() - t0
-        cpu = sum(_cpu_s(p.pid) for p in procs) - cpu0
+        cpu = sum(cpu_seconds(p.pid) for p in procs) - cpu0
         listener.spin(1.5)  # the last windows and one more /diagnostics
     finally:
-        _stop(procs)
+        stop_processes(procs)
     env = listener.values.get('/envelope_node: input', {})
     sim = listener.values.get('/simulator_node: simulator', {})
     diag = listener.values.get('/diagnosis_node: input', {})
@@ -329,6 +456,9 @@ def main() -> int:
     parser.add_argument('--compare', action='store_true',
                         help='also run the real-time interval with -1 (the untuned system) '
                              'and print it for comparison')
+    parser.add_argument('--domain-id', type=int, choices=range(101), metavar='ID',
+                        help=f'ROS_DOMAIN_ID of the run (default: a free one of '
+                             f'{DOMAINS.start}..{DOMAINS.stop - 1})')
     args = parser.parse_args()
     if not args.seconds >= 5 or not args.max >= 1:
         parser.error(f'--seconds must be >= 5 (ten windows) and --max >= 1 (got '
@@ -338,8 +468,8 @@ def main() -> int:
                      f'{args.cpu_wake_latency_us})')
     if args.compare and args.cpu_wake_latency_us < 0:
         parser.error('--compare compares against --cpu-wake-latency-us -1: give a value >= 0')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(90 + os.getpid() % 9))
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    domain = use_ros_domain(args.domain_id, DOMAINS)
+    print(f'ROS domain {domain}, discovery on localhost', file=sys.stderr, flush=True)
     import rclpy
 
     from bearing_monitor.nodes.tuning import PROCESS_WAKE_REQUEST

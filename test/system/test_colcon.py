@@ -58,8 +58,8 @@ def test_install_tree_has_nodes_configs_and_marker(workspace: pathlib.Path) -> N
     prefix = workspace / 'install' / 'bearing_monitor'
     lib = prefix / 'lib' / 'bearing_monitor'
     assert sorted(p.name for p in lib.iterdir()) == [
-        'bearing-monitor', 'diagnosis_node', 'envelope_node', 'health_node', 'imu_adapter',
-        'monitor', 'simulator_node']
+        'bearing-monitor', 'diagnosis_node', 'envelope_node', 'fleet', 'health_node',
+        'imu_adapter', 'monitor', 'simulator_node']
     share = prefix / 'share'
     assert (share / 'ament_index' / 'resource_index' / 'packages' / 'bearing_monitor').is_file()
     pkg = share / 'bearing_monitor'

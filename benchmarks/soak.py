@@ -1,0 +1,254 @@
+"""Soak benchmark: the node set for M minutes; losses, memory growth, latency per slice.
+
+Runs one rig's simulator, envelope and diagnosis nodes (composed in one
+``monitor`` process by default, ``--deployment processes`` for three) in the
+namespace ``--namespace`` (``/soak``) on a private ROS domain, at real time
+or, with ``--speedup S``, with the simulator at S times real time (S x the
+blocks and windows per wall-clock second: a simulated hour in 60 / S
+minutes), and listens from this process as benchmarks/fleet.py does. Per
+slice of 10 minutes (of 1 minute when M < 10) it prints:
+
+* lost blocks: the envelope node's ``lost_blocks`` counter (its
+  ``/diagnostics`` input status) gained in the slice; out-of-order blocks
+  the same way;
+* undiagnosed windows: windows whose last block was published (seen here)
+  but whose ``bearing/fault_frequency`` message did not come within 10 s,
+  of the windows expected in the slice;
+* RSS of the node process(es) (VmRSS from /proc, summed), sampled every
+  10 s, at the slice's end, and the growth per hour: slope of a linear
+  fit over every sample after the warm-up (``--warmup-minutes``, by
+  default a fifth of the run, at most 5 minutes: imports, first windows,
+  allocator pools and DDS histories filling);
+* latency p50 / p99 / max of the slice's windows: the DDS source timestamp
+  of the accel block holding a window's last sample to the source timestamp
+  of the window's fault_frequency message (benchmarks/pipeline.py);
+* CPU of the node processes and of the rest of the machine (it is shared:
+  other users' load shows in that column and in the latency).
+
+Usage: ``python benchmarks/soak.py --minutes M [--speedup S]
+[--deployment monitor|processes] [--namespace /soak] [--warmup-minutes W]
+[--cpu-wake-latency-us 0] [--domain-id ID]``; the last stdout line is
+``{"minutes": M, "lost_blocks": n, "rss_growth_mb_per_h": x,
+"latency_p99_ms": y}`` (lost blocks over the whole run, p99 over every
+window after the warm-up).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+from fleet import RigListener, params_yaml
+from pipeline import (
+    cpu_seconds,
+    machine_busy_seconds,
+    rss_mb,
+    stop_processes,
+    use_ros_domain,
+)
+
+#: ROS domains of this benchmark (pipeline.py has 90..92, fleet.py 93..95).
+DOMAINS = range(96, 99)
+#: a window not diagnosed this long after its last block was published is undiagnosed, s
+GRACE_S = 10.0
+RSS_PERIOD_S = 10.0
+NODES = ('simulator_node', 'envelope_node', 'diagnosis_node')
+
+
+def start_node_set(deployment: str, namespace: str, params: str,
+                   log: Any) -> list[subprocess.Popen]:
+    """Start the rig's node process(es) in ``namespace``; stderr to ``log``."""
+    modules = ['monitor'] if deployment == 'monitor' else list(NODES)
+    return [subprocess.Popen([sys.executable, '-m', f'bearing_monitor.nodes.{m}', '--ros-args',
+                              '-r', f'__ns:={namespace}', '--params-file', params],
+                             stdout=subprocess.DEVNULL, stderr=log) for m in modules]
+
+
+def growth_mb_per_h(samples: list[tuple[float, float]], after_s: float) -> float:
+    """Slope of RSS (MB) over time (h) fitted to the samples taken after ``after_s``."""
+    pts = np.asarray([(t, r) for t, r in samples if t >= after_s and np.isfinite(r)])
+    if len(pts) < 3 or np.ptp(pts[:, 0]) < 60.0:
+        return float('nan')
+    return float(np.polyfit(pts[:, 0] / 3600.0, pts[:, 1], 1)[0])
+
+
+def _pct(a: list[float], q: float) -> float:
+    return float(np.percentile(a, q)) if a else float('nan')
+
+
+class Soak:
+    """The running soak: listener, node processes, counters per slice."""
+
+    def __init__(self, listener: RigListener, namespace: str,
+                 procs: list[subprocess.Popen], warmup_s: float) -> None:
+        self.listener, self.ns, self.procs = listener, namespace, procs
+        self.warmup_s = warmup_s
+        self.warm_index: int | None = None  # first latency after the warm-up
+        self.probe = listener.rigs[namespace]
+        self.pids = [p.pid for p in procs]
+        self.rss: list[tuple[float, float]] = []  # (s since start, MB)
+        self.t0 = time.monotonic()
+        self._mark()
+
+    def counter(self, node: str, key: str) -> int:
+        """A counter of a node's input status on /diagnostics (0 before the first one)."""
+        return int(float(self.listener.value(self.ns, node, 'input', key, '0')))
+
+    def _mark(self) -> None:
+        p = self.probe
+        self.mark = {'t': time.monotonic(), 'lost': self.counter('envelope_node', 'lost_blocks'),
+                     'ooo': self.counter('envelope_node', 'out_of_order_blocks'),
+                     'expected': p.expected, 'diagnosed': p.diagnosed,
+                     'undiagnosed': p.undiagnosed, 'lat': len(p.latencies),
+                     'cpu': sum(map(cpu_seconds, self.pids)), 'machine': machine_busy_seconds(),
+                     'own': cpu_seconds(os.getpid())}
+
+    def run_until(self, end: float) -> None:
+        """Spin, expire late windows and sample RSS until ``end`` (monotonic s)."""
+        next_rss = time.monotonic()
+        while time.monotonic() < end:
+            self.listener.spin(min(1.0, max(0.0, end - time.monotonic())))
+            self.probe.expire(time.time_ns() - int(GRACE_S * 1e9))
+            if self.warm_index is None and time.monotonic() - self.t0 >= self.warmup_s:
+                self.warm_index = len(self.probe.latencies)
+            if time.monotonic() >= next_rss:
+                self.rss.append((time.monotonic() - self.t0, sum(map(rss_mb, self.pids))))
+                next_rss += RSS_PERIOD_S
+            if any(p.poll() is not None for p in self.procs):
+                print('warning: a node process exited', file=sys.stderr, flush=True)
+                return
+
+    def slice_row(self, index: int) -> str:
+        """The figures of the slice since the last row (and start the next slice)."""
+        p, m = self.probe, self.mark
+        wall = time.monotonic() - m['t']
+        lat = p.latencies[m['lat']:]
+        cpu = sum(map(cpu_seconds, self.pids)) - m['cpu']
+        own = cpu_seconds(os.getpid()) - m['own']
+        other = machine_busy_seconds() - m['machine'] - cpu - own
+        start_min = (m['t'] - self.t0) / 60.0
+        rss = self.rss[-1][1] if self.rss else float('nan')
+        growth = growth_mb_per_h(self.rss, self.warmup_s)
+        row = (f'{index:>5} {start_min:>6.1f}-{start_min + wall / 60.0:<6.1f} '
+               f'{self.counter("envelope_node", "lost_blocks") - m["lost"]:>5} '
+               f'{self.counter("envelope_node", "out_of_order_blocks") - m["ooo"]:>4} '
+               f'{p.undiagnosed - m["undiagnosed"]:>6}/{p.expected - m["expected"]:<6} '
+               f'{rss:>8.1f} {growth:>10.2f} {_pct(lat, 50):>7.1f} {_pct(lat, 99):>7.1f} '
+               f'{max(lat, default=float("nan")):>7.1f} {100.0 * cpu / wall:>6.1f} '
+               f'{100.0 * other / wall:>7.0f}')
+        if time.monotonic() - self.t0 <= self.warmup_s:
+            row += '  (warm-up)'
+        self._mark()
+        return row
+
+
+HEADER = ('slice  minutes       lost  ooo  undiag/expected  RSS MB  MB/h(fit)  '
+          'p50 ms  p99 ms  max ms  cpu%  other%')
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--minutes', type=float, required=True, help='run time, min')
+    parser.add_argument('--speedup', type=float, default=1.0,
+                        help="simulator speed-up (simulated s per wall s; default 1: real time)")
+    parser.add_argument('--deployment', choices=('monitor', 'processes'), default='monitor')
+    parser.add_argument('--namespace', default='/soak', help='namespace of the rig')
+    parser.add_argument('--warmup-minutes', type=float,
+                        help='RSS samples before this are left out of the growth fit '
+                             '(default: a fifth of the run, at most 5)')
+    parser.add_argument('--cpu-wake-latency-us', type=int, default=0, metavar='US',
+                        help="the nodes' cpu_wake_latency_us (default 0, as pipeline.py)")
+    parser.add_argument('--domain-id', type=int, choices=range(101), metavar='ID',
+                        help=f'ROS_DOMAIN_ID (default: a free one of {DOMAINS.start}..'
+                             f'{DOMAINS.stop - 1})')
+    args = parser.parse_args()
+    if not args.minutes > 0 or not 0.01 <= args.speedup <= 1000:
+        parser.error(f'--minutes must be > 0 and --speedup in [0.01, 1000] (got '
+                     f'{args.minutes}, {args.speedup})')
+    warmup_min = (min(5.0, args.minutes / 5.0) if args.warmup_minutes is None
+                  else args.warmup_minutes)
+    slice_s = 600.0 if args.minutes >= 10 else 60.0
+    domain = use_ros_domain(args.domain_id, DOMAINS)
+    print(f'ROS domain {domain}, discovery on localhost; namespace {args.namespace}; '
+          f'{args.deployment}; speed-up {args.speedup:g}; warm-up {warmup_min:g} min',
+          file=sys.stderr, flush=True)
+    from bearing_monitor.wire.topics import check_namespace
+    ns = check_namespace(args.namespace)
+    import rclpy
+    rclpy.init()
+    listener = RigListener([ns], name='soak_benchmark')
+    with tempfile.TemporaryDirectory(prefix='soak_bench_') as tmp:
+        params = os.path.join(tmp, 'rig.yaml')
+        with open(params, 'w') as f:
+            f.write(params_yaml([ns], wake_us=args.cpu_wake_latency_us, speedup=args.speedup))
+        with open(os.path.join(tmp, 'nodes.log'), 'w+') as log:
+            procs = start_node_set(args.deployment, ns, params, log)
+            try:
+                soak = _soak(listener, ns, procs, args, warmup_min, slice_s)
+            finally:
+                stop_processes(procs)
+                if not any(listener.rigs[ns].latencies):
+                    log.seek(0)
+                    print(log.read()[-2000:], file=sys.stderr)
+    listener.close()
+    rclpy.try_shutdown()
+    if soak is None:
+        return 1
+    return _summary(soak, args.minutes)
+
+
+def _soak(listener: RigListener, ns: str, procs: list[subprocess.Popen],
+          args: argparse.Namespace, warmup_min: float, slice_s: float) -> Soak | None:
+    listener.measure(True)
+    listener.spin(120.0, until=lambda: listener.rigs[ns].diagnosed > 0)
+    if not listener.rigs[ns].diagnosed:
+        print('no window diagnosed within 120 s of the start', file=sys.stderr, flush=True)
+        return None
+    soak = Soak(listener, ns, procs, 60.0 * warmup_min)
+    print(HEADER, flush=True)
+    end = soak.t0 + 60.0 * args.minutes
+    index = 1
+    while time.monotonic() < end:
+        soak.run_until(min(end, soak.t0 + index * slice_s))
+        print(soak.slice_row(index), flush=True)
+        print(f'  {(time.monotonic() - soak.t0) / 60.0:.1f} of {args.minutes:g} min',
+              file=sys.stderr, flush=True)
+        if any(p.poll() is not None for p in procs):
+            break
+        index += 1
+    listener.measure(False)
+    soak.run_until(time.monotonic() + 3.0)  # the windows in flight, fresh /diagnostics
+    soak.probe.expire(2**63)
+    return soak
+
+
+def _summary(soak: Soak, minutes: float) -> int:
+    p, warmup_s = soak.probe, soak.warmup_s
+    lost = soak.counter('envelope_node', 'lost_blocks')
+    growth = growth_mb_per_h(soak.rss, warmup_s)
+    after = p.latencies[soak.warm_index or 0:]
+    first_rss = next((r for t, r in soak.rss if t >= warmup_s), float('nan'))
+    print(f'total: {lost} lost and {soak.counter("envelope_node", "out_of_order_blocks")} '
+          f'out-of-order blocks (envelope node counters), {p.undiagnosed} of {p.expected} '
+          f'windows undiagnosed, {p.diagnosed} diagnosed; RSS {first_rss:.1f} MB after the '
+          f'warm-up -> {soak.rss[-1][1] if soak.rss else float("nan"):.1f} MB at the end, '
+          f'{growth:.2f} MB/h (fit over {sum(t >= warmup_s for t, _ in soak.rss)} samples); '
+          f'latency p50 {_pct(after, 50):.1f} ms, p99 {_pct(after, 99):.1f} ms, max '
+          f'{max(after, default=float("nan")):.1f} ms over the {len(after)} windows after the '
+          f'warm-up; this '
+          f'listener missed {p.listener_missed} blocks', flush=True)
+    print(json.dumps({'minutes': minutes, 'lost_blocks': lost,
+                      'rss_growth_mb_per_h': round(growth, 2),
+                      'latency_p99_ms': round(_pct(after, 99), 1)}))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
