@@ -1,4 +1,4 @@
-"""Several rigs' node sets in one process, on one single-threaded executor.
+"""Several rigs' node sets in one process, on one executor (single-threaded or events).
 
 ``python -m bearing_monitor.nodes.fleet /rig1 /rig2 --ros-args --params-file
 config/simulator.yaml ...`` builds a simulator, an envelope and a diagnosis
