@@ -14,12 +14,12 @@
     line_ratio: 3.0
     detect_score: 3.2
     # raw_spectrum: also score raw-spectrum lines. Off for real machines, where raw lines
-    # are not specific to bearings; a stream whose /bearing/rig says signature 'spectrum'
+    # are not specific to bearings; a stream whose bearing/rig says signature 'spectrum'
     # (the simulator's paper model, paper Fig. 9) turns it on by itself.
     raw_spectrum: false
     raw_max_hz: 500.0
     cpu_wake_latency_us: -1     # >= 0: hold a PM QoS request (docs/nodes.md), -1: off
-    # fallback rig until /bearing/rig arrives
+    # fallback rig until bearing/rig arrives
     bearing_names: [front, rear]
     bearing_presets: ['6206', '6206']
     bearing_channels: ['s1,s2', 's3,s4']

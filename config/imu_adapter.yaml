@@ -18,7 +18,7 @@
     hardware_id: ''             # names the rig in /diagnostics; '' = from the namespace
     units: m/s^2                # sensor_msgs/Imu: m/s^2; 'g' only for a driver that sends g
     cpu_wake_latency_us: -1     # >= 0: hold a PM QoS request (docs/nodes.md), -1: off
-    # the bearings the channels look at (published on /bearing/rig), one entry per bearing;
+    # the bearings the channels look at (published on bearing/rig), one entry per bearing;
     # by geometry instead of preset: bearing_n_balls, bearing_ball_diameter_m,
     # bearing_pitch_diameter_m (and bearing_contact_angle_deg), one entry per bearing each
     bearing_names: [bearing]

@@ -18,7 +18,7 @@
     noise_std_m_s2: 0.1
     seed: 0
     sample_rate_hz: 10000.0     # read-only
-    block_samples: 1000         # samples per channel per /bearing/accel block (read-only)
+    block_samples: 1000         # samples per channel per bearing/accel block (read-only)
     speedup: 1.0                # simulated seconds per wall-clock second
     publish_clock: false        # true: simulated time on /clock (one simulator per graph!)
     hardware_id: ''             # names the rig in /diagnostics; '' = from the namespace

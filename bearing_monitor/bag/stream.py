@@ -129,9 +129,9 @@ def read_stream(path: str | os.PathLike[str], *, strict: bool = True,
         Raise on any damage (default). With False, the intact part is used and
         the problems stay in the returned stream's bag (``open_bag``) only.
     require_rig
-        Raise when the bag has no ``/bearing/rig`` message (default). With
+        Raise when the bag has no ``bearing/rig`` message (default). With
         False the stream's ``rig`` is None (a bag recorded with only the accel
-        topic, e.g. ``ros2 bag record /bearing/accel``): the blocks still say
+        topic, e.g. ``ros2 bag record /rig1/bearing/accel``): the blocks still say
         their channels and sample rate, the caller supplies speed and bearing.
     namespace
         The rig namespace to read (``/rig1`` reads ``/rig1/bearing/accel`` ...);
@@ -140,7 +140,7 @@ def read_stream(path: str | os.PathLike[str], *, strict: bool = True,
     Raises
     ------
     InputError
-        Damage (strict), an empty bag, no ``/bearing/accel`` or wrong type,
+        Damage (strict), an empty bag, no ``bearing/accel`` or wrong type,
         no rig metadata, undecodable messages; always naming the bag.
     """
     bag = open_bag(path)

@@ -235,7 +235,8 @@ class BagWriter:
         Parameters
         ----------
         name, msgtype
-            Topic name (``/bearing/accel``) and ROS 2 type (``std_msgs/msg/String``).
+            Absolute topic name (``/rig1/bearing/accel``) and ROS 2 type
+            (``std_msgs/msg/String``).
         qos_profiles
             Offered QoS profiles of the recorded publishers (see :func:`qos_profile`);
             ``play`` re-offers the first one.

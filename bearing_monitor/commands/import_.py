@@ -2,8 +2,8 @@
 
 The recording (CWRU ``.mat``, ``.csv``/``.txt``, ``.wav``, ``.npy``/``.npz``) is
 read with :func:`bearing_monitor.io.recording.load_recording` and written on the
-node set's topics: ``/bearing/accel`` blocks in m/s^2 (recordings in g are
-converted with g = 9.80665 m/s^2), ``/bearing/rig`` (sample rate, shaft speed,
+node set's topics: ``bearing/accel`` blocks in m/s^2 (recordings in g are
+converted with g = 9.80665 m/s^2), ``bearing/rig`` (sample rate, shaft speed,
 bearings and channels of the recording) at 1 Hz. Stamps are deterministic,
 counted from the sample index from :data:`IMPORT_EPOCH_NS`, so importing the
 same file twice gives the same bag; ``play`` then publishes it at the
@@ -51,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='channels to keep (default: all; DE for a CWRU .mat, which '
                              'also has FE (fan end, 6203) and BA)')
     parser.add_argument('--block-samples', type=int, metavar='N',
-                        help='samples per /bearing/accel block (default: 0.1 s worth)')
+                        help='samples per bearing/accel block (default: 0.1 s worth)')
     parser.add_argument('--compression', choices=('zstd', 'none'), default='zstd')
     add_namespace_option(parser, 'rig namespace of the written topics (/rig1: '
                                  '/rig1/bearing/accel ...; default: the root)')

@@ -3,7 +3,7 @@
 The stored CDR bytes are published as they are (``Publisher.publish(bytes)``),
 each at ``start + (log_time - first_log_time) / rate``. Every topic gets a
 publisher with the reliability and durability of the first offered QoS
-profile recorded for it (so ``/bearing/rig`` is again transient local and
+profile recorded for it (so ``bearing/rig`` is again transient local and
 reaches late subscribers). ``--clock`` publishes ``/clock`` (bag time) at
 ``--clock-hz`` and before each message, for nodes run with
 ``use_sim_time:=true``. ``--namespace NS`` publishes the bag's rig topics

@@ -4,7 +4,7 @@ Subscriptions are raw (``raw=True``): the CDR bytes are stored exactly as
 received, with the receive time (system clock, ns since epoch) as log time,
 as ``ros2 bag record`` does. A topic is subscribed once a publisher of it is
 discovered, with a QoS compatible with every offered profile (best effort if
-any publisher is, transient local if all are, so ``/bearing/rig`` is got
+any publisher is, transient local if all are, so ``bearing/rig`` is got
 even when it was published before the recorder started); the offered
 profiles go into the bag for ``play``.
 

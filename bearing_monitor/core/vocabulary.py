@@ -23,7 +23,7 @@ __all__ = [
 class Level(enum.IntEnum):
     """Diagnostic level, ranked; the values are those of ``diagnostic_msgs/DiagnosticStatus``.
 
-    ``/bearing/fault_frequency`` carries the value in its level column.
+    ``bearing/fault_frequency`` carries the value in its level column.
 
     >>> Level.WARN.name, int(Level.WARN), Level.parse('ERROR') > Level.WARN
     ('WARN', 1, True)

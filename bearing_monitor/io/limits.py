@@ -33,7 +33,7 @@ MAX_CHANNELS = 256
 """Largest number of channels (text columns, WAV channels, array rows).
 
 Every channel gets its own kurtogram, envelope spectrum and verdict, and is
-named on the ``/bearing/accel`` topic; test rigs have a few accelerometers.
+named on the ``bearing/accel`` topic; test rigs have a few accelerometers.
 Hundreds of "channels" are the sign of a transposed array or of a binary
 file read as text.
 """

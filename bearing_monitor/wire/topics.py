@@ -105,7 +105,7 @@ def in_namespace(topic: str, namespace: str = '/') -> str:
 def split_namespace(name: str) -> tuple[str, str] | None:
     """``(namespace, relative topic)`` of an absolute node-set topic name, else None.
 
-    >>> split_namespace('/rig1/bearing/accel'), split_namespace('/bearing/rig')
+    >>> split_namespace(in_namespace(ACCEL, '/rig1')), split_namespace(in_namespace(RIG))
     (('/rig1', 'bearing/accel'), ('/', 'bearing/rig'))
     """
     for rel in NODE_SET_TOPICS:

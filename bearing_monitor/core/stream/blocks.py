@@ -124,7 +124,7 @@ def _clean_bearing(name: str, spec: Any, channels: tuple[str, ...]) -> BearingSp
 
 @dataclass(frozen=True)
 class AccelBlock:
-    """One block of acceleration samples, as carried by ``/bearing/accel``.
+    """One block of acceleration samples, as carried by ``bearing/accel``.
 
     Parameters
     ----------
@@ -197,7 +197,7 @@ class AccelBlock:
 
 @dataclass(frozen=True)
 class RigInfo:
-    """What the ``/bearing/rig`` topic says about the machine.
+    """What the ``bearing/rig`` topic says about the machine.
 
     Parameters
     ----------
@@ -272,7 +272,7 @@ class RigInfo:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> RigInfo:
-        """Build from the JSON object of ``/bearing/rig`` (unknown keys are ignored)."""
+        """Build from the JSON object of ``bearing/rig`` (unknown keys are ignored)."""
         if not isinstance(d, Mapping):
             msg = f'rig description must be a JSON object (got {type(d).__name__})'
             raise InputError(msg)
@@ -304,7 +304,7 @@ class RigInfo:
         return {'preset': spec['preset'], 'channels': list(spec['channels'])}
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form, the ``/bearing/rig`` payload.
+        """JSON-ready form, the ``bearing/rig`` payload.
 
         ``signature`` is written only when it is not the default ``'envelope'``,
         so rig payloads (and bags) of envelope streams keep their earlier form.
