@@ -132,6 +132,7 @@ class RigProbe:
     listener_missed: int = 0  # blocks this process did not receive (not the node's loss)
     pending: dict[int, int] = field(default_factory=dict)  # window stamp -> block source ns
     latencies: list[float] = field(default_factory=list)  # ms, in order of arrival
+    undiagnosed: int = 0  # windows expired undiagnosed (expire)
     expected: int = 0
     diagnosed: int = 0
     windows_any: int = 0  # fault_frequency messages, measured or not
@@ -161,6 +162,15 @@ class RigProbe:
         if t0 is not None:
             self.latencies.append(1e-6 * (source_ns - t0))
             self.diagnosed += 1
+
+    def expire(self, older_than_ns: int) -> int:
+        """Count as undiagnosed the windows whose block is older than ``older_than_ns``
+        (soak.py: a window not diagnosed within its grace time)."""
+        old = [s for s, t in self.pending.items() if t < older_than_ns]
+        for s in old:
+            del self.pending[s]
+        self.undiagnosed += len(old)
+        return len(old)
 
     def missing_windows(self, blocks: int) -> tuple[int, int]:
         """(expected, undiagnosed) windows from the first one diagnosed while measuring to
