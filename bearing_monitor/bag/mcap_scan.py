@@ -37,9 +37,9 @@ from bearing_monitor.bag.limits import (
     MAX_RECORD_BYTES,
     MAX_TOPICS,
 )
-from bearing_monitor.bag.qos import clean_qos_profiles, parse_qos_text
+from bearing_monitor.bag.qos import parse_qos_text
 
-__all__ = ['MCAP_MAGIC', 'Channel', 'clean_qos_profiles', 'parse_qos_text', 'scan_file']
+__all__ = ['MCAP_MAGIC', 'Channel', 'scan_file']
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 

@@ -36,7 +36,7 @@ import math
 import os
 import pathlib
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import TracebackType
 from typing import IO, Any
 
@@ -133,7 +133,6 @@ class _File:
     start_ns: int | None = None
     end_ns: int | None = None
     count: int = 0
-    counts: dict[str, int] = field(default_factory=dict)
 
 
 class BagWriter:
@@ -294,7 +293,6 @@ class BagWriter:
                                      data=bytes(data), publish_time=timestamp_ns)
         entry.count += 1
         current.count += 1
-        current.counts[topic] = current.counts.get(topic, 0) + 1
         current.start_ns = timestamp_ns if current.start_ns is None else min(current.start_ns,
                                                                              timestamp_ns)
         current.end_ns = timestamp_ns if current.end_ns is None else max(current.end_ns,

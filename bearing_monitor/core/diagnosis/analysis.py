@@ -14,7 +14,6 @@ explains each choice and shows the results on the real recordings.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 from collections.abc import Sequence
@@ -35,7 +34,7 @@ from bearing_monitor.core.dsp.sensor import (
     check_sensors,
     excise_invalid,
 )
-from bearing_monitor.core.dsp.severity import ZONE_LIMITS_MM_S, iso_zone, velocity_rms_mm_s
+from bearing_monitor.core.dsp.severity import iso_zone, velocity_rms_mm_s
 from bearing_monitor.core.dsp.spectra import amplitude_spectrum
 from bearing_monitor.errors import ConfigError
 
@@ -114,10 +113,6 @@ class AnalysisConfig:
             raise ConfigError(msg)
         if self.band_selection == 'fixed' and self.fixed_band_hz is None:
             msg = "band_selection='fixed' needs fixed_band_hz (got None)"
-            raise ConfigError(msg)
-        if (self.iso_group, self.iso_support) not in ZONE_LIMITS_MM_S:
-            msg = (f'iso_group/iso_support must be one of {sorted(ZONE_LIMITS_MM_S)} (got '
-                   f'{(self.iso_group, self.iso_support)!r})')
             raise ConfigError(msg)
         if not isinstance(self.sensor, SensorCheckConfig):
             msg = f'sensor must be a SensorCheckConfig (got {type(self.sensor).__name__})'
@@ -253,8 +248,12 @@ def _bands(xo: npt.NDArray[np.float64], demod: npt.NDArray[np.complex128], fs_hz
 
 
 def _analyze_valid(xo: npt.NDArray[np.float64], names: Sequence[str], fs_hz: float,
-                   config: AnalysisConfig, units: str) -> list[ChannelAnalysis]:
-    """The full chain on the channels that passed the sensor checks (mean removed)."""
+                   config: AnalysisConfig, units: str,
+                   excised: Sequence[float]) -> list[ChannelAnalysis]:
+    """The full chain on the channels that passed the sensor checks (mean removed).
+
+    ``excised`` is each channel's share of invalid samples cut out before.
+    """
     n = xo.shape[1]
     df, spec_amp = amplitude_spectrum(xo, fs_hz=fs_hz, segment_s=config.spectrum_segment_s)
     taper = _tukey(n, config.taper_fraction)
@@ -280,7 +279,7 @@ def _analyze_valid(xo: npt.NDArray[np.float64], names: Sequence[str], fs_hz: flo
             envelope_spectrum=ses_all[j], band_hz=(float(bands[j][0]), float(bands[j][1])),
             kurtosis=float(kurt[j]), velocity_rms_mm_s=v,
             iso_zone=iso_zone(v, group=config.iso_group, support=config.iso_support),
-            kurtogram=kgs[j]))
+            kurtogram=kgs[j], excised_fraction=float(excised[j])))
     return out
 
 
@@ -322,22 +321,21 @@ def analyze_window(x: npt.ArrayLike, *, fs_hz: float, channel_names: Sequence[st
     x, excised = excise_invalid(x, max_fraction=config.sensor.max_invalid_fraction)
     checks = check_sensors(x, fs_hz=fs_hz, config=config.sensor)
     ok = [i for i, c in enumerate(checks) if c.ok]
-    seg = int(min(n, max(2, round(config.spectrum_segment_s * fs_hz))))
-    df = fs_hz / seg if n >= 2 else fs_hz
-    n_spec = seg // 2 + 1 if n >= 2 else 0
     results: dict[int, ChannelAnalysis] = {}
     if ok:
         xo = x[ok] - x[ok].mean(axis=1, keepdims=True)
-        valid = _analyze_valid(xo, [names[i] for i in ok], fs_hz, config, units)
-        results.update((i, dataclasses.replace(ch, excised_fraction=float(excised[i])))
-                       for i, ch in zip(ok, valid, strict=True))
-    first = results[ok[0]] if ok else None
-    env_df = first.envelope_df_hz if first is not None else 0.0
-    n_env = first.envelope_spectrum.size if first is not None else 0
-    if first is not None:
-        df = first.spectrum_df_hz
+        valid = _analyze_valid(xo, [names[i] for i in ok], fs_hz, config, units,
+                               [float(excised[i]) for i in ok])
+        results.update(zip(ok, valid, strict=True))
+        first = results[ok[0]]
+        df, n_spec = first.spectrum_df_hz, first.spectrum.size
+        env_df, n_env = first.envelope_df_hz, first.envelope_spectrum.size
+    else:
+        # empty spectra, with the bin spacing amplitude_spectrum would have given
+        seg = int(min(n, max(2, round(config.spectrum_segment_s * fs_hz))))
+        df = fs_hz / seg if n >= 2 else fs_hz
+        n_spec, env_df, n_env = 0, 0.0, 0
     for i, c in enumerate(checks):
         if i not in results:
-            results[i] = _rejected(names[i], fs_hz, n, c, float(df), n_spec if ok else 0,
-                                   env_df, n_env)
+            results[i] = _rejected(names[i], fs_hz, n, c, float(df), n_spec, env_df, n_env)
     return WindowAnalysis(channels=tuple(results[i] for i in range(x.shape[0])))

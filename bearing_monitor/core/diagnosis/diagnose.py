@@ -341,10 +341,9 @@ def _channel_matches(ch: ChannelAnalysis, bearing: BearingGeometry, shaft_hz: fl
     return matches
 
 
-def _judge(matches: dict[str, _Match], shaft_hz: float,
+def _judge(matches: dict[str, _Match], scores: dict[str, float], shaft_hz: float,
            cfg: DiagnosisConfig) -> tuple[str, float, bool]:
-    """(best kind, confidence, called) of a set of matched families."""
-    scores = {k: _effective(m, cfg) for k, (_, m, _) in matches.items()}
+    """(best kind, confidence, called) of a set of matched families and their scores."""
     kind, lead = _decide(matches, scores, shaft_hz, cfg)
     if lead < cfg.ambiguity_margin:
         # Two unrelated families both pass: naming one would be a guess.
@@ -367,9 +366,8 @@ def not_assessed(shaft_hz: float, reason: str, sensor_status: str = 'ok') -> Dia
     Used where the window never reached :func:`diagnose` (the rig and the
     stream disagree, say): no channel verdicts, no evidence, the ``reason``.
     """
-    severity: Severity = {'velocity_rms_mm_s': float('nan'), 'iso_zone': '', 'channel': None}
-    return Diagnosis(UNKNOWN, None, 0.0, float(shaft_hz), (0.0, 0.0), severity, sensor_status,
-                     (), {}, reason=reason)
+    return Diagnosis(UNKNOWN, None, 0.0, float(shaft_hz), (0.0, 0.0), _severity(()),
+                     sensor_status, (), {}, reason=reason)
 
 
 def diagnose(analysis: WindowAnalysis, *, bearing: BearingGeometry, shaft_hz: float,
@@ -424,7 +422,7 @@ def diagnose(analysis: WindowAnalysis, *, bearing: BearingGeometry, shaft_hz: fl
             continue
         scores = {k: _effective(m, config) for k, (_, m, _) in matches.items()}
         entry['scores'] = {k: round(v, 3) for k, v in scores.items()}
-        kind, entry['confidence'], called = _judge(matches, shaft_hz, config)
+        kind, entry['confidence'], called = _judge(matches, scores, shaft_hz, config)
         if called:
             entry['fault'] = kind
             entry['frequency_hz'] = matches[kind][1].fundamental_hz
@@ -441,7 +439,8 @@ def diagnose(analysis: WindowAnalysis, *, bearing: BearingGeometry, shaft_hz: fl
     if not best:
         lo, hi = valid[0].band_hz
         return Diagnosis(NONE, None, 0.0, shaft_hz, (lo, hi), severity, sensor, (), verdicts)
-    kind, conf, called = _judge({k: v[2] for k, v in best.items()}, shaft_hz, config)
+    kind, conf, called = _judge({k: v[2] for k, v in best.items()},
+                                {k: v[0] for k, v in best.items()}, shaft_hz, config)
     _, ch_name, (src, winner, _) = best[kind]
     lo, hi = analysis.channel(ch_name).band_hz
     evidence = tuple(EvidenceLine(

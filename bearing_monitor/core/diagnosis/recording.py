@@ -20,6 +20,7 @@ import numpy.typing as npt
 from bearing_monitor.core.diagnosis.analysis import AnalysisConfig, WindowAnalysis, analyze_window
 from bearing_monitor.core.diagnosis.attribution import BearingChannels, diagnose_bearings
 from bearing_monitor.core.diagnosis.diagnose import Diagnosis, DiagnosisConfig
+from bearing_monitor.core.diagnosis.families import families
 from bearing_monitor.core.dsp.sensor import excise_invalid
 from bearing_monitor.core.dsp.spectra import amplitude_spectrum
 from bearing_monitor.core.dsp.speed import SpeedEstimate, estimate_shaft_speed
@@ -111,8 +112,9 @@ def check_resolvable(source: str, fs_hz: float, shaft_hz: float, geom: BearingGe
     them must span more than one envelope bin, or every answer would be a
     silent 'none'.
     """
-    ff = geom.frequencies(shaft_hz)
-    top = max(ff.bpfo_hz, ff.bpfi_hz, ff.two_bsf_hz)
+    # every family but the cage's: BPFO, BPFI and 2xBSF
+    lined = [f for f in families(geom, shaft_hz) if f.kind != 'cage']
+    top = max(f.fundamental_hz for f in lined)
     need = 2.0 * NYQUIST_MARGIN * top
     if fs_hz <= need:
         msg = (f'{source}: sample rate {fs_hz:g} Hz cannot resolve bearing '
@@ -121,8 +123,7 @@ def check_resolvable(source: str, fs_hz: float, shaft_hz: float, geom: BearingGe
                f'{NYQUIST_MARGIN:g}x it): check the sample rate and --rpm')
         raise InputError(msg)
     df = 1.0 / AnalysisConfig().envelope_segment_s
-    low_name, low = min((('BPFO', ff.bpfo_hz), ('BPFI', ff.bpfi_hz),
-                         ('2xBSF', ff.two_bsf_hz)), key=lambda item: item[1])
+    low_name, low = min(((f.label, f.fundamental_hz) for f in lined), key=lambda item: item[1])
     floor = df / (2.0 * DiagnosisConfig().slip)
     if low < floor:
         msg = (f'{source}: at {shaft_hz * 60.0:g} rpm the {low_name} of bearing {geom.name} '

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from bearing_monitor.core.dsp.lines import local_background
+from bearing_monitor.core.dsp.lines import line_ratios, local_background
 from bearing_monitor.core.dsp.spectra import interpolate_peak
 
 __all__ = ['SpeedEstimate', 'estimate_shaft_speed']
@@ -136,8 +136,7 @@ def estimate_shaft_speed(spectrum: npt.ArrayLike, df_hz: float, given_hz: float,
     s = s[:min(m, int(math.ceil((top + 2.0 * background_hz) / df_hz)) + 2)]
     m = s.size
     bg = local_background(s, df_hz, half_width_hz=background_hz)
-    ratio = s / bg
-    log_r = np.log(np.clip(ratio, 1.0, 100.0))
+    ratio, log_r = line_ratios(s, bg)
     step = df_hz / (2.0 * harmonics)
     f0s = np.arange(given_hz * (1.0 - search), given_hz * (1.0 + search) + step, step)
     offs = np.arange(-1, 2)

@@ -52,9 +52,11 @@ import numpy.typing as npt
 import scipy.fft
 
 from bearing_monitor.core.config import check, param, validate
+from bearing_monitor.core.diagnosis.families import families
 from bearing_monitor.core.dsp.envelope import complex_envelope
 from bearing_monitor.core.dsp.severity import velocity_rms_mm_s
 from bearing_monitor.core.physics.bearing import BearingGeometry, bearing_preset
+from bearing_monitor.core.vocabulary import FAULT_KINDS
 from bearing_monitor.errors import ConfigError, InputError
 
 __all__ = [
@@ -74,8 +76,6 @@ __all__ = [
 INDICATORS = ('rms_g', 'peak_g', 'crest', 'kurtosis', 'velocity_mm_s', 'lowband_g',
               'highband_g', 'envelope_g', 'line_outer_race', 'line_inner_race', 'line_ball',
               'line_cage')
-#: Fault family of each line indicator (the diagnosis's kinds).
-_FAMILIES = ('outer_race', 'inner_race', 'ball', 'cage')
 
 #: The PRONOSTIA test bearing (challenge document): 13 balls of 3.5 mm on a
 #: 25.6 mm pitch diameter, contact angle 0.
@@ -184,8 +184,7 @@ def _line_index(n_bins: int, df: float, orders: tuple[float, ...], shaft_hz: flo
 
 
 def _orders(bearing: BearingGeometry) -> tuple[float, ...]:
-    f = bearing.frequencies(1.0)
-    return (f.bpfo_hz, f.bpfi_hz, f.two_bsf_hz, f.ftf_hz)
+    return tuple(f.fundamental_hz for f in families(bearing, 1.0))
 
 
 def _envelope_indicators(xd: npt.NDArray[np.float64], spec: npt.NDArray[np.complex128],
@@ -195,7 +194,7 @@ def _envelope_indicators(xd: npt.NDArray[np.float64], spec: npt.NDArray[np.compl
     """``envelope_g`` (b, C) and the line levels (b, C, 4) of de-meaned samples."""
     nyq = fs_hz / 2.0
     env = np.full(xd.shape[:-1], np.nan)
-    lines = np.full((*xd.shape[:-1], len(_FAMILIES)), np.nan)
+    lines = np.full((*xd.shape[:-1], len(FAULT_KINDS)), np.nan)
     if config.envelope_band_hz[0] >= nyq:
         return env, lines  # the stream cannot see the demodulation band
     ebw = (config.envelope_band_hz[0], min(config.envelope_band_hz[1], nyq))

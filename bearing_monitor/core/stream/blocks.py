@@ -91,8 +91,13 @@ class BearingSpec(TypedDict, total=False):
 MAX_RIG_BEARINGS = 64
 
 
-def _clean_bearing(name: str, spec: Any, channels: tuple[str, ...]) -> BearingSpec:
-    """One bearing of a rig description, validated (InputError naming the bearing)."""
+def _clean_bearing(name: str, spec: Any,
+                   channels: tuple[str, ...]) -> tuple[BearingSpec, BearingGeometry]:
+    """One bearing of a rig description validated (InputError naming it), and its geometry.
+
+    A custom geometry is the one its stored numbers give, as a receiver of the
+    rig payload rebuilds it (the angle's degree round trip may move it by an ulp).
+    """
     if not isinstance(spec, Mapping):
         msg = f'rig bearing {name!r} must be a mapping (got {spec!r})'
         raise InputError(msg)
@@ -119,7 +124,8 @@ def _clean_bearing(name: str, spec: Any, channels: tuple[str, ...]) -> BearingSp
                       channels=chans)
     if geometry is not None:
         out['geometry'] = geometry_numbers(bearing)
-    return out
+        bearing = resolve_bearing(None, dict(out['geometry'], name=out['preset']))
+    return out, bearing
 
 
 @dataclass(frozen=True)
@@ -256,7 +262,10 @@ class RigInfo:
             raise InputError(msg)
         clean = {str(name): _clean_bearing(str(name), spec, channels)
                  for name, spec in self.bearings.items()}
-        object.__setattr__(self, 'bearings', clean)
+        object.__setattr__(self, 'bearings', {k: v[0] for k, v in clean.items()})
+        # not a field: eq, repr and to_dict see only the specs it is resolved from
+        self._geometries: dict[str, BearingGeometry]
+        object.__setattr__(self, '_geometries', {k: v[1] for k, v in clean.items()})
         for key in ('shaft_hz', 'sample_rate_hz'):
             value = getattr(self, key)
             if value is None:
@@ -291,10 +300,7 @@ class RigInfo:
 
     def geometry(self, bearing: str) -> BearingGeometry:
         """The geometry of bearing ``bearing`` (its preset's, or the one given)."""
-        spec = self.bearings[bearing]
-        geometry = spec.get('geometry')
-        return resolve_bearing(None if geometry else spec['preset'],
-                               dict(geometry, name=spec['preset']) if geometry else None)
+        return self._geometries[bearing]
 
     def _bearing_dict(self, bearing: str) -> dict[str, Any]:
         spec = self.bearings[bearing]
