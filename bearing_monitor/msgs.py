@@ -27,8 +27,8 @@ from bearing_monitor.wire.health import encode_health
 __all__ = [
     'MESSAGE_PACKAGES', 'accel_qos', 'accel_to_msg', 'array_to_msg', 'band_to_msg',
     'default_depth', 'fault_frequency_to_msg', 'health_to_msg', 'json_to_msg', 'latched_qos',
-    'message_class', 'qos_from_profile', 'qos_overrides', 'rig_to_msg', 'spectrum_to_msg',
-    'truth_to_msg',
+    'message_class', 'qos_from_profile', 'qos_overrides', 'rig_to_msg', 'sensor_qos',
+    'spectrum_to_msg', 'truth_to_msg',
 ]
 
 #: Message packages whose types ``record`` and ``play`` may load by name: the ROS 2

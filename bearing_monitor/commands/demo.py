@@ -34,6 +34,7 @@ from bearing_monitor.commands.life import (
     SEED_MAX,
     LiveNodes,
     add_life_arguments,
+    bearing_statuses,
     run_life,
     spin_for,
 )
@@ -113,10 +114,9 @@ class _Probe:
         self.state['faults'] = decode_fault_frequency(m).as_dict()
 
     def _on_diag(self, m: Any) -> None:
-        for s in m.status:
-            if s.name.startswith(self.prefix) and s.name.endswith(' bearing'):
-                self.state['diag'][s.name[len(self.prefix):]] = (
-                    _level(s), s.message, {kv.key: kv.value for kv in s.values})
+        for task, s in bearing_statuses(m, self.prefix):
+            self.state['diag'][task] = (_level(s), s.message,
+                                        {kv.key: kv.value for kv in s.values})
 
     def progress(self) -> str:
         parts = [f'{b}: {v[0]} {v[1]}' for b, v in sorted(self.state['diag'].items())]
@@ -131,14 +131,11 @@ def _stream(args: argparse.Namespace, executor: Any, sim: Any, probe: _Probe,
     print(f'demo: {args.model} model, front bearing {args.fault}, {args.duration:g} s '
           f'simulated at {args.speedup:g}x real time', file=out, flush=True)
     next_line = time.monotonic() + 1.0
-    fs = sim.rig().sample_rate_hz or 1.0
-    block = sim.get_parameter('block_samples').value
-    while sim.blocks_published * block / fs < args.duration:
+    while sim.simulated_s < args.duration:
         executor.spin_once(timeout_sec=0.05)
         if time.monotonic() >= next_line:
             next_line += 1.0
-            print(f'  t={sim.blocks_published * block / fs:5.1f} s  {probe.progress()}',
-                  file=out, flush=True)
+            print(f'  t={sim.simulated_s:5.1f} s  {probe.progress()}', file=out, flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -152,12 +149,10 @@ def run(args: argparse.Namespace) -> int:
     from bearing_monitor.nodes.diagnosis_node import DiagnosisNode
     from bearing_monitor.nodes.envelope_node import EnvelopeNode
     from bearing_monitor.nodes.simulator_node import SimulatorNode
-    from bearing_monitor.nodes.tuning import freeze_startup_objects, keep_heap
 
     out = sys.stderr if args.json else sys.stdout
     namespace = namespace_of(args) or '/'
     clock = args.clock if args.clock is not None else namespace == '/'
-    keep_heap()
     with LiveNodes() as live:
         sim = SimulatorNode(namespace=namespace, parameter_overrides=[
             Parameter('model', value=args.model), Parameter('front_defect', value=args.fault),
@@ -172,7 +167,6 @@ def run(args: argparse.Namespace) -> int:
                        rclpy.create_node('bearing_monitor_demo', namespace=namespace)]
         probe = _Probe(live.nodes[-1], f'{diagnosis.get_fully_qualified_name()}: ')
         live.start()
-        freeze_startup_objects()
         _stream(args, live.executor, sim, probe, out)
         # let the last window through the chain and one more /diagnostics go out
         spin_for(live.executor, 1.5)

@@ -21,6 +21,7 @@ import json
 import math
 import sys
 import time
+from collections.abc import Iterator
 from typing import Any
 
 from bearing_monitor.commands.options import check_range, namespace_of
@@ -37,11 +38,25 @@ def spin_for(executor: Any, seconds: float) -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
+def bearing_statuses(msg: Any, prefix: str) -> Iterator[tuple[str, Any]]:
+    """``(task, status)`` of the bearing statuses of a ``DiagnosticArray`` named ``prefix<task>``.
+
+    ``prefix`` is ``'<diagnosis node fully qualified name>: '``: ``/diagnostics`` is
+    global, other rigs publish there too.
+    """
+    for s in msg.status:
+        if s.name.startswith(prefix) and s.name.endswith(' bearing'):
+            yield s.name[len(prefix):], s
+
+
 class LiveNodes:
     """rclpy, one single-threaded executor and a demo's nodes: ``with LiveNodes() as live``.
 
     The block appends its nodes to ``nodes`` and adds them to the executor
-    with :meth:`start`. Leaving the block shuts down the executor, destroys
+    with :meth:`start`. The process is tuned for latency as ``spin_nodes``
+    tunes it: :func:`~bearing_monitor.nodes.tuning.keep_heap` on entering,
+    :func:`~bearing_monitor.nodes.tuning.freeze_startup_objects` once the nodes
+    are started. Leaving the block shuts down the executor, destroys
     those nodes and shuts rclpy down; a Ctrl-C or an external shutdown inside
     it ends the block with ``demo: interrupted`` on stderr and ``interrupted``
     set instead of the exception (the demo then exits with 130).
@@ -56,14 +71,20 @@ class LiveNodes:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
+        from bearing_monitor.nodes.tuning import keep_heap
+
+        keep_heap()
         rclpy.init(args=[])
         self.executor = SingleThreadedExecutor()
         return self
 
     def start(self) -> None:
-        """Add every node of ``nodes`` to the executor."""
+        """Add every node of ``nodes`` to the executor, then freeze the start-up objects."""
+        from bearing_monitor.nodes.tuning import freeze_startup_objects
+
         for node in self.nodes:
             self.executor.add_node(node)
+        freeze_startup_objects()
 
     def __exit__(self, kind: type[BaseException] | None, *_: object) -> bool:
         import rclpy
@@ -164,9 +185,13 @@ def _life_health_params(ttf: float, failure_level: float) -> list[Any]:
 
 
 class _LifeProbe:
-    """Health rows of the front bearing with the true RUL at their stamps; the diagnosis."""
+    """Health rows of the front bearing with the true RUL at their stamps; the diagnosis.
 
-    def __init__(self, node: Any) -> None:
+    Only the statuses of this rig's diagnosis node count (their names start
+    with ``status_prefix``, as for the demo's probe).
+    """
+
+    def __init__(self, node: Any, status_prefix: str) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from std_msgs.msg import Float32MultiArray, String
 
@@ -178,6 +203,7 @@ class _LifeProbe:
         #: (blocks lost, windows cut, rows stored) by the health node
         self.lost = (0, 0, 0)
         self.diagnosis = 'none'
+        self.prefix = status_prefix
         node.create_subscription(String, topics.TRUTH, self._on_truth, 10)
         node.create_subscription(Float32MultiArray, topics.HEALTH, self._on_health,
                                  msgs.accel_qos(100))
@@ -200,8 +226,8 @@ class _LifeProbe:
                           'sim_s': self.truth.time_to_failure_s - left})
 
     def _on_diag(self, m: Any) -> None:
-        for s in m.status:
-            if s.name.endswith(': front bearing'):
+        for task, s in bearing_statuses(m, self.prefix):
+            if task == 'front bearing':
                 values = {kv.key: kv.value for kv in s.values}
                 self.diagnosis = values.get('fault', self.diagnosis)
 
@@ -247,11 +273,12 @@ def run_life(args: argparse.Namespace) -> int:
             *(Parameter(k, value=v) for k, v in config.items()),
             Parameter('speedup', value=float(args.life)),
             Parameter('wait_for_subscribers', value=2)])  # envelope and health nodes
-        live.nodes += [sim, EnvelopeNode(namespace=ns), DiagnosisNode(namespace=ns),
+        diagnosis = DiagnosisNode(namespace=ns)
+        live.nodes += [sim, EnvelopeNode(namespace=ns), diagnosis,
                        HealthNode(namespace=ns,
                                   parameter_overrides=_life_health_params(ttf, level)),
                        rclpy.create_node('bearing_monitor_demo', namespace=ns)]
-        probe = _LifeProbe(live.nodes[-1])
+        probe = _LifeProbe(live.nodes[-1], f'{diagnosis.get_fully_qualified_name()}: ')
         live.start()
         _stream_life(live.executor, sim, probe, ttf, out)
         counters = live.nodes[3].stage.counters
@@ -263,13 +290,11 @@ def run_life(args: argparse.Namespace) -> int:
 
 def _stream_life(executor: Any, sim: Any, probe: _LifeProbe, ttf: float, out: Any) -> None:
     """Spin until the life is simulated (plus 2 %), a progress line every 5 % of it."""
-    fs = sim.rig().sample_rate_hz or 1.0
-    block = sim.get_parameter('block_samples').value
     end = 1.02 * ttf
     next_line = 0.05 * ttf
-    while sim.blocks_published * block / fs < end:
+    while sim.simulated_s < end:
         executor.spin_once(timeout_sec=0.05)
-        if sim.blocks_published * block / fs >= next_line:
+        if sim.simulated_s >= next_line:
             next_line += 0.05 * ttf
             print(f'  {_life_line(probe, ttf)}', file=out, flush=True)
     spin_for(executor, 1.0)

@@ -41,7 +41,7 @@ from bearing_monitor.nodes.params import Reconfigurable, declare_config
 from bearing_monitor.nodes.process import hold_wake_latency, spin_nodes
 from bearing_monitor.nodes.tuning import ProcessSettings
 from bearing_monitor.stages.diagnosis import DiagnosisSettings, DiagnosisStage
-from bearing_monitor.stages.status import StatusReport, default_hardware_id
+from bearing_monitor.stages.status import StatusReport, with_hardware_id
 from bearing_monitor.wire import topics
 from bearing_monitor.wire.arrays import decode_band, decode_spectrum
 from bearing_monitor.wire.health import decode_health
@@ -64,7 +64,8 @@ class DiagnosisNode(Node):
         diagnosis = declare_config(self, DiagnosisConfig)
         settings = declare_config(self, DiagnosisSettings)
         self._wake_latency = hold_wake_latency(self, declare_config(self, ProcessSettings))
-        self.stage = DiagnosisStage(tracker, diagnosis, self._rig_id(settings),
+        self.stage = DiagnosisStage(tracker, diagnosis,
+                                    with_hardware_id(settings, self.get_namespace()),
                                     now=time.monotonic())
         self._params = Reconfigurable(self, [tracker, diagnosis, settings], self._reconfigure)
         qos = msgs.accel_qos(settings.qos_depth)
@@ -110,14 +111,10 @@ class DiagnosisNode(Node):
         self.create_subscription(mtype, topic, guarded(self, self.stage.errors, topic,
                                                        on_speed), msgs.sensor_qos(10))
 
-    def _rig_id(self, settings: DiagnosisSettings) -> DiagnosisSettings:
-        """The settings with ``hardware_id`` filled in from the namespace when empty."""
-        rig = settings.hardware_id or default_hardware_id(self.get_namespace())
-        return dataclasses.replace(settings, hardware_id=rig)
-
     def _reconfigure(self, new: list[Any]) -> None:
         tracker, diagnosis, settings = new
-        self.stage.configure(tracker, diagnosis, self._rig_id(settings))
+        self.stage.configure(tracker, diagnosis,
+                             with_hardware_id(settings, self.get_namespace()))
 
     @property
     def decisions(self) -> dict[str, BearingDecision]:

@@ -36,7 +36,7 @@ from bearing_monitor.nodes.params import Reconfigurable, declare_config
 from bearing_monitor.nodes.process import hold_wake_latency, spin_nodes
 from bearing_monitor.nodes.tuning import ProcessSettings
 from bearing_monitor.stages.envelope import AnalysedWindow, EnvelopeSettings, EnvelopeStage
-from bearing_monitor.stages.status import default_hardware_id
+from bearing_monitor.stages.status import with_hardware_id
 from bearing_monitor.wire import topics
 from bearing_monitor.wire.arrays import decode_accel
 from bearing_monitor.wire.payloads import decode_rig
@@ -51,7 +51,8 @@ class EnvelopeNode(Node):
         analysis = declare_config(self, AnalysisConfig)
         settings = declare_config(self, EnvelopeSettings)
         self._wake_latency = hold_wake_latency(self, declare_config(self, ProcessSettings))
-        self.stage = EnvelopeStage(stream, analysis, self._rig_id(settings))
+        self.stage = EnvelopeStage(stream, analysis,
+                                   with_hardware_id(settings, self.get_namespace()))
         self._params = Reconfigurable(self, [stream, analysis, settings], self._reconfigure)
         qos = msgs.accel_qos(settings.qos_depth)
         input_qos = msgs.accel_qos(settings.qos_depth, settings.input_reliability)
@@ -70,14 +71,9 @@ class EnvelopeNode(Node):
         self.create_timer(settings.diagnostics_period_s, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _rig_id(self, settings: EnvelopeSettings) -> EnvelopeSettings:
-        """The settings with ``hardware_id`` filled in from the namespace when empty."""
-        rig = settings.hardware_id or default_hardware_id(self.get_namespace())
-        return dataclasses.replace(settings, hardware_id=rig)
-
     def _reconfigure(self, new: list[Any]) -> None:
         stream, analysis, settings = new
-        self.stage.configure(stream, analysis, self._rig_id(settings))
+        self.stage.configure(stream, analysis, with_hardware_id(settings, self.get_namespace()))
 
     def _on_rig(self, msg: String) -> None:
         self.stage.units = decode_rig(msg).units

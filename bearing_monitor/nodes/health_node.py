@@ -44,7 +44,7 @@ from bearing_monitor.stages.health import (
     HealthUpdate,
     health_values,
 )
-from bearing_monitor.stages.status import StatusReport, default_hardware_id
+from bearing_monitor.stages.status import StatusReport, with_hardware_id
 from bearing_monitor.wire import topics
 from bearing_monitor.wire.arrays import decode_accel
 from bearing_monitor.wire.payloads import decode_rig
@@ -60,7 +60,8 @@ class HealthNode(Node):
         indicators = declare_config(self, IndicatorConfig)
         tracker = declare_config(self, TrackerConfig)
         settings = declare_config(self, HealthSettings)
-        self.stage = HealthStage(stream, indicators, tracker, self._rig_id(settings),
+        self.stage = HealthStage(stream, indicators, tracker,
+                                 with_hardware_id(settings, self.get_namespace()),
                                  now=time.monotonic())
         self._params = Reconfigurable(self, [stream, indicators, tracker, settings],
                                       self._reconfigure, check=self._check)
@@ -80,11 +81,6 @@ class HealthNode(Node):
             if problem:
                 self.get_logger().warning(problem)
 
-    def _rig_id(self, settings: HealthSettings) -> HealthSettings:
-        """The settings with ``hardware_id`` filled in from the namespace when empty."""
-        rig = settings.hardware_id or default_hardware_id(self.get_namespace())
-        return dataclasses.replace(settings, hardware_id=rig)
-
     def _check(self, new: list[Any]) -> None:
         """Refuse a health index the prior was not fitted for (ConfigError)."""
         _, _, tracker, _ = new
@@ -95,7 +91,8 @@ class HealthNode(Node):
 
     def _reconfigure(self, new: list[Any]) -> None:
         stream, indicators, tracker, settings = new
-        self.stage.configure(stream, indicators, tracker, self._rig_id(settings))
+        self.stage.configure(stream, indicators, tracker,
+                             with_hardware_id(settings, self.get_namespace()))
 
     def _on_rig(self, msg: String) -> None:
         self.stage.set_rig(decode_rig(msg))

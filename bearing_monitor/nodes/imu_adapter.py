@@ -21,7 +21,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, String
 
@@ -31,7 +30,7 @@ from bearing_monitor.nodes.params import Reconfigurable, declare_config
 from bearing_monitor.nodes.process import hold_wake_latency, spin_nodes
 from bearing_monitor.nodes.tuning import ProcessSettings
 from bearing_monitor.stages.imu import ImuSettings, ImuStage
-from bearing_monitor.stages.status import default_hardware_id
+from bearing_monitor.stages.status import with_hardware_id
 from bearing_monitor.wire import topics
 
 #: Rate assumed to size the bearing/accel history when none is declared, Hz (the
@@ -42,17 +41,6 @@ ASSUMED_RATE_HZ = 8000.0
 DRAIN_MESSAGES = 256
 
 
-def imu_qos(reliability: str, depth: int) -> QoSProfile:
-    """The Imu subscriptions' QoS: ``qos_profile_sensor_data`` with our depth and reliability.
-
-    A best-effort subscription matches best-effort and reliable publishers; a reliable
-    one only reliable publishers (the DDS request/offer rule).
-    """
-    return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT if reliability == 'best_effort'
-                      else ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                      depth=depth, durability=DurabilityPolicy.VOLATILE)
-
-
 class ImuAdapter(Node):
     """ROS 2 node turning Imu messages into the bearing/accel stream."""
 
@@ -61,7 +49,8 @@ class ImuAdapter(Node):
         settings = declare_config(self, ImuSettings)
         self._wake_latency = hold_wake_latency(self, declare_config(self, ProcessSettings))
         self._names = tuple(self.resolve_topic_name(t) for t in settings.imu_topics)
-        self.stage = ImuStage(self._rig_id(settings), names=self._names, now=time.monotonic())
+        self.stage = ImuStage(with_hardware_id(settings, self.get_namespace()), names=self._names,
+                              now=time.monotonic())
         self._params = Reconfigurable(self, [settings], self._reconfigure)
         depth = msgs.default_depth(settings.sample_rate_hz or ASSUMED_RATE_HZ,
                                    settings.block_samples)
@@ -70,7 +59,7 @@ class ImuAdapter(Node):
                                                 qos_overriding_options=msgs.qos_overrides())
         self._rig_pub = self.create_publisher(String, topics.RIG, msgs.latched_qos())
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        qos = imu_qos(settings.input_reliability, settings.input_depth)
+        qos = msgs.accel_qos(settings.input_depth, settings.input_reliability)
         self._imu_subscriptions: list[Any] = []
         for index, topic in enumerate(settings.imu_topics):
             self._imu_subscriptions.append(self.create_subscription(
@@ -81,13 +70,8 @@ class ImuAdapter(Node):
         self.create_timer(settings.diagnostics_period_s, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _rig_id(self, settings: ImuSettings) -> ImuSettings:
-        """The settings with ``hardware_id`` filled in from the namespace when empty."""
-        rig = settings.hardware_id or default_hardware_id(self.get_namespace())
-        return dataclasses.replace(settings, hardware_id=rig)
-
     def _reconfigure(self, new: list[Any]) -> None:
-        self.stage.configure(self._rig_id(new[0]))
+        self.stage.configure(with_hardware_id(new[0], self.get_namespace()))
         self._publish_rig()
 
     def _on_imu(self, index: int) -> Callable[[Any], None]:

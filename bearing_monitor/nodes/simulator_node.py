@@ -37,7 +37,7 @@ from bearing_monitor.nodes.diagnostics import diagnostic_array
 from bearing_monitor.nodes.params import Reconfigurable, declare_config
 from bearing_monitor.nodes.process import hold_wake_latency, spin_nodes
 from bearing_monitor.nodes.tuning import ProcessSettings
-from bearing_monitor.stages.status import StatusReport, default_hardware_id
+from bearing_monitor.stages.status import StatusReport, with_hardware_id
 from bearing_monitor.wire import topics
 
 #: At most this many blocks are produced in one timer callback (keeps the executor
@@ -146,6 +146,11 @@ class SimulatorNode(Node):
         """Blocks sent so far."""
         return self._seq
 
+    @property
+    def simulated_s(self) -> float:
+        """Simulated time streamed so far (the samples sent over the sample rate), s."""
+        return self._samples / self._fs
+
     def _tick(self) -> None:
         s = self._settings
         if self._error or (s.max_blocks and self._seq >= s.max_blocks):
@@ -213,7 +218,7 @@ class SimulatorNode(Node):
 
     def status(self) -> StatusReport:
         """The simulator's status: streaming, behind its speed-up, or stopped."""
-        sim_s = self._samples / self._fs
+        sim_s = self.simulated_s
         rtf = sim_s / self._gen_s if self._gen_s > 0 else 0.0
         behind_s = self._behind_blocks * self._block / self._fs
         if self._error:
@@ -223,7 +228,7 @@ class SimulatorNode(Node):
         else:
             level, text = Level.OK, f'streaming, {sim_s:.1f} s simulated'
         cfg = self._config
-        rig = self._settings.hardware_id or default_hardware_id(self.get_namespace())
+        rig = with_hardware_id(self._settings, self.get_namespace()).hardware_id
         return StatusReport('simulator', rig, level, text, {
             'model': cfg.model, 'blocks': self._seq, 'simulated_s': sim_s,
             'speedup': self._settings.speedup, 'model_real_time_factor': rtf,

@@ -1,7 +1,8 @@
 """Process tuning for low-latency nodes: gc freeze, heap retention, CPU wake-up latency.
 
-:func:`tune_process` is what every node process (``spin_nodes``, ``demo``) calls
-once after start-up; docs/nodes.md gives the measurements behind each setting.
+:func:`keep_heap` (before the nodes are made) and :func:`freeze_startup_objects`
+(once they exist) are what every node process (``spin_nodes``, ``demo``) calls at
+start-up; docs/nodes.md gives the measurements behind each setting.
 """
 
 from __future__ import annotations

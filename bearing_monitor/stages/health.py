@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from bearing_monitor.core.config import param, validate
+from bearing_monitor.core.dsp.severity import G as GRAVITY_M_S2  # m/s^2; indicators are in g
 from bearing_monitor.core.health.indicators import IndicatorConfig, window_indicators
 from bearing_monitor.core.health.prior import PrognosticsPrior, load_prior
 from bearing_monitor.core.health.tracker import HealthState, HealthTracker, TrackerConfig
@@ -42,8 +43,6 @@ from bearing_monitor.wire.topics import ACCEL
 __all__ = ['GRAVITY_M_S2', 'BearingHealth', 'HealthSettings', 'HealthStage', 'HealthUpdate',
            'health_values']
 
-#: Standard gravity, m/s^2: the indicators are in g.
-GRAVITY_M_S2 = 9.80665
 #: The health node cuts non-overlapping windows by default (a row every few seconds).
 HEALTH_STREAM = StreamConfig(window_s=1.0, overlap=0.0)
 _SLACK_NS = 1_000_000

@@ -20,28 +20,13 @@ named ``speed_joint``, rad/s, taken as ``|v| / 2 pi`` Hz).
 from __future__ import annotations
 
 import bisect
-import math
 from dataclasses import dataclass
 
-from bearing_monitor.errors import InputError
-
-__all__ = ['MAX_SPEED_HZ', 'SPEED_SOURCES', 'SpeedTrack', 'WindowSpeed', 'check_speed_hz']
+__all__ = ['SPEED_SOURCES', 'SpeedTrack', 'WindowSpeed']
 
 SPEED_SOURCES = ('rig', 'float64', 'joint_state')
-#: Highest shaft speed a speed message may carry, Hz (60,000 rpm).
-MAX_SPEED_HZ = 1000.0
 #: Longest history kept, s (windows are at most 60 s).
 _HISTORY_S = 180.0
-
-
-def check_speed_hz(value: float, what: str) -> float:
-    """``value`` as a shaft speed in (0, :data:`MAX_SPEED_HZ`] Hz, else InputError."""
-    if not (isinstance(value, (int, float)) and math.isfinite(value)
-            and 0.0 < value <= MAX_SPEED_HZ):
-        msg = f'{what}: shaft speed must be a finite number in (0, {MAX_SPEED_HZ:g}] Hz ' \
-              f'(got {value!r})'
-        raise InputError(msg)
-    return float(value)
 
 
 @dataclass(frozen=True)

@@ -4,12 +4,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar, Protocol, TypeVar
 
 from bearing_monitor.core.vocabulary import Level
 
-__all__ = ['InputErrors', 'StatusReport', 'default_hardware_id', 'format_value']
+__all__ = ['InputErrors', 'StatusReport', 'default_hardware_id', 'format_value',
+           'with_hardware_id']
+
+
+class _RigSettings(Protocol):
+    """A settings dataclass naming its rig in ``hardware_id``."""
+
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+
+    @property
+    def hardware_id(self) -> str: ...
+
+
+_S = TypeVar('_S', bound=_RigSettings)
 
 
 def default_hardware_id(namespace: str) -> str:
@@ -18,6 +31,14 @@ def default_hardware_id(namespace: str) -> str:
     Two rigs on one graph run in two namespaces, so this tells their statuses apart.
     """
     return namespace.strip('/') or 'rig'
+
+
+def with_hardware_id(settings: _S, namespace: str) -> _S:
+    """``settings`` with an empty ``hardware_id`` set to ``default_hardware_id(namespace)``.
+
+    Every node names its rig so: the parameter when given, else the namespace.
+    """
+    return replace(settings, hardware_id=settings.hardware_id or default_hardware_id(namespace))
 
 
 def format_value(value: Any) -> str:

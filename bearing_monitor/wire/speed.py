@@ -1,9 +1,9 @@
 """Shaft-speed messages: ``std_msgs/Float64`` (Hz) and ``sensor_msgs/JointState`` (rad/s).
 
 Decoders read any object with the ROS attribute names (``data``; ``name``,
-``velocity``), so they are tested without rclpy. The result is checked by
-:func:`bearing_monitor.stages.speed.check_speed_hz`'s bounds: a finite speed in
-(0, 1000] Hz; anything else is refused with an InputError naming the topic.
+``velocity``), so they are tested without rclpy. The result must be a finite
+speed in (0, :data:`MAX_SPEED_HZ`] Hz; anything else is refused with an
+InputError naming the topic.
 """
 
 from __future__ import annotations
@@ -13,17 +13,18 @@ from typing import Any
 
 from bearing_monitor.errors import InputError
 
-__all__ = ['MAX_JOINTS', 'decode_float64_speed', 'decode_joint_speed']
+__all__ = ['MAX_JOINTS', 'MAX_SPEED_HZ', 'decode_float64_speed', 'decode_joint_speed']
 
 #: Most joints a JointState may list before it is refused (a robot has tens).
 MAX_JOINTS = 10_000
-_MAX_HZ = 1000.0
+#: Highest shaft speed a speed message may carry, Hz (60,000 rpm).
+MAX_SPEED_HZ = 1000.0
 
 
 def _checked(hz: Any, topic: str, what: str) -> float:
     if isinstance(hz, bool) or not isinstance(hz, (int, float)) or not math.isfinite(hz) \
-            or not 0.0 < hz <= _MAX_HZ:
-        msg = (f'{topic}: {what} must give a finite shaft speed in (0, {_MAX_HZ:g}] Hz '
+            or not 0.0 < hz <= MAX_SPEED_HZ:
+        msg = (f'{topic}: {what} must give a finite shaft speed in (0, {MAX_SPEED_HZ:g}] Hz '
                f'(got {hz!r})')
         raise InputError(msg)
     return float(hz)
@@ -41,7 +42,7 @@ def decode_joint_speed(msg: Any, joint: str, topic: str) -> float:
     ------
     InputError
         The joint is not listed, the message has no velocity for it, more
-        than :data:`MAX_JOINTS` names, or a speed outside (0, 1000] Hz.
+        than :data:`MAX_JOINTS` names, or a speed outside (0, :data:`MAX_SPEED_HZ`] Hz.
     """
     names = list(getattr(msg, 'name', ()) or ())
     if len(names) > MAX_JOINTS:
