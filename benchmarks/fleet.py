@@ -68,8 +68,12 @@ from typing import Any
 
 import numpy as np
 from pipeline import (
+    add_node_options,
+    check_node_options,
     cpu_seconds,
+    growth_ms,
     machine_busy_seconds,
+    percentile,
     rss_mb,
     stop_processes,
     use_ros_domain,
@@ -180,13 +184,6 @@ class RigProbe:
         last = (blocks - self.window_blocks) // self.hop_blocks
         expected = set(range(self.first_measured_seq, last + 1))
         return len(expected), len(expected - self.fault_seqs)
-
-    def growth_ms(self) -> float:
-        """Median latency of the last third of the windows minus the first third's, ms."""
-        third = len(self.latencies) // 3
-        if third < 2:
-            return float('nan')
-        return float(np.median(self.latencies[-third:]) - np.median(self.latencies[:third]))
 
 
 class RigListener:
@@ -317,10 +314,6 @@ def _log_tail(logdir: str, lines: int = 5) -> str:
     return '\n'.join(out[-4 * lines:])
 
 
-def _pct(a: np.ndarray, q: float) -> float:
-    return float(np.percentile(a, q)) if a.size else float('nan')
-
-
 def _wait_streaming(listener: RigListener, procs: list[subprocess.Popen], n: int,
                     timeout_s: float) -> bool:
     t0 = time.monotonic()
@@ -430,7 +423,7 @@ def _summarise(listener: RigListener, start: dict[str, Any], end: dict[str, tupl
             # behind schedule: wall time between two simulator statuses minus the stream
             # time their block counts span
             'lag': 1e-9 * (s1 - s0) - (b1 - b0) * block_s if min(b0, b1) >= 0 else math.nan,
-            'growth_ms': probe.growth_ms(), 'p99': _pct(lat, 99), 'lat': lat,
+            'growth_ms': growth_ms(probe.latencies), 'p99': percentile(lat, 99), 'lat': lat,
             'listener_missed': probe.listener_missed,
             'fault_as_simulated': fault == ('outer_race' if i % 2 else 'none')})
     lat = np.concatenate([r['lat'] for r in rigs]) if rigs else np.zeros(0)
@@ -455,7 +448,7 @@ def _summarise(listener: RigListener, start: dict[str, Any], end: dict[str, tupl
         problems.append(f'latency grows on {len(growing)} rigs (backlog)')
     return {
         'ok': not problems, 'why': '; '.join(problems) or 'keeps real time',
-        'latency_p50_ms': _pct(lat, 50), 'latency_p99_ms': _pct(lat, 99),
+        'latency_p50_ms': percentile(lat, 50), 'latency_p99_ms': percentile(lat, 99),
         'latency_max_ms': float(lat.max()) if lat.size else math.nan,
         'worst_rig_p99_ms': max((r['p99'] for r in rigs), default=math.nan),
         'lost_blocks': lost, 'lost_before': sum(max(r['lost_before'], 0) for r in rigs),
@@ -500,12 +493,7 @@ def main() -> int:
                              '(default)')
     parser.add_argument('--processes', type=int, default=os.cpu_count() or 1,
                         help='fleet processes to spread the rigs over (default: one per CPU)')
-    parser.add_argument('--cpu-wake-latency-us', type=int, default=0, metavar='US',
-                        help="the nodes' cpu_wake_latency_us (default 0, as pipeline.py; -1: "
-                             'leave the machine as it is)')
-    parser.add_argument('--domain-id', type=int, choices=range(101), metavar='ID',
-                        help=f'ROS_DOMAIN_ID (default: a free one of {DOMAINS.start}..'
-                             f'{DOMAINS.stop - 1})')
+    add_node_options(parser, DOMAINS)
     parser.add_argument('--latency-rigs', type=int, default=8, metavar='K',
                         help='measure the latency on the first K rigs (default 8): the '
                              "listener then takes only their blocks, this process' main cost")
@@ -521,9 +509,7 @@ def main() -> int:
     if not args.seconds >= 10 or not args.max_rigs >= 1 or not args.processes >= 1:
         parser.error(f'--seconds must be >= 10 (twenty windows), --max-rigs and --processes '
                      f'>= 1 (got {args.seconds}, {args.max_rigs}, {args.processes})')
-    if not -1 <= args.cpu_wake_latency_us < 2**31:
-        parser.error(f'--cpu-wake-latency-us must be in [-1, 2147483647] (got '
-                     f'{args.cpu_wake_latency_us})')
+    check_node_options(parser, args)
     domain = use_ros_domain(args.domain_id, DOMAINS)
     print(f'ROS domain {domain}, discovery on localhost; {os.cpu_count()} CPUs', file=sys.stderr,
           flush=True)

@@ -43,8 +43,8 @@ Usage: ``python benchmarks/pipeline.py [--seconds 20] [--max 64]
 [--deployment monitor|processes] [--cpu-wake-latency-us 0] [--compare]
 [--domain-id ID]``; the last stdout line is ``{"cpu_percent",
 "latency_p99_ms", "max_speedup"}``. The functions without a leading
-underscore (process CPU and RSS, domain choice, stopping nodes) are shared
-with fleet.py and soak.py.
+underscore (process CPU and RSS, percentiles, latency growth, the node
+options, domain choice, stopping nodes) are shared with fleet.py and soak.py.
 """
 
 from __future__ import annotations
@@ -63,6 +63,46 @@ NODES = ('diagnosis_node', 'envelope_node', 'simulator_node')
 #: The benchmarks' ROS domains (the tests take theirs from 1..100 by pid): pipeline,
 #: fleet and soak each have their own, so that they can run side by side.
 DOMAINS = range(90, 93)
+
+
+def percentile(a, q: float) -> float:
+    """The ``q``-th percentile of ``a`` (a sequence or array), nan when it is empty."""
+    a = np.asarray(a)
+    return float(np.percentile(a, q)) if a.size else float('nan')
+
+
+def _third_medians(latencies) -> tuple[float, float]:
+    """Median of the first third and of the last third of ``latencies`` (nan under 6)."""
+    third = len(latencies) // 3
+    if third < 2:
+        return float('nan'), float('nan')
+    return float(np.median(latencies[:third])), float(np.median(latencies[-third:]))
+
+
+def growth_ms(latencies) -> float:
+    """How the latency grows over a run: median of the last third of the windows minus
+    the first third's, ms (nan under 6 windows)."""
+    first, last = _third_medians(latencies)
+    return last - first
+
+
+def add_node_options(parser: argparse.ArgumentParser, domains: range) -> None:
+    """``--cpu-wake-latency-us`` and ``--domain-id``, as every benchmark takes them
+    (check them with :func:`check_node_options`)."""
+    parser.add_argument('--cpu-wake-latency-us', type=int, default=0, metavar='US',
+                        help='the nodes\' cpu_wake_latency_us (PM QoS request held while '
+                             'they run; default 0, as cyclictest does; -1 leaves the '
+                             'system as it is)')
+    parser.add_argument('--domain-id', type=int, choices=range(101), metavar='ID',
+                        help=f'ROS_DOMAIN_ID of the run (default: a free one of '
+                             f'{domains.start}..{domains.stop - 1})')
+
+
+def check_node_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """``parser.error`` unless ``--cpu-wake-latency-us`` is in [-1, 2**31)."""
+    if not -1 <= args.cpu_wake_latency_us < 2**31:
+        parser.error(f'--cpu-wake-latency-us must be in [-1, 2147483647] (got '
+                     f'{args.cpu_wake_latency_us})')
 
 
 def cpu_seconds(pid: int) -> float:
@@ -171,18 +211,17 @@ def remove_unused_segments(segments: set[str]) -> list[str]:
     return removed
 
 
-def stop_processes(procs: list[subprocess.Popen], timeout_s: float = 15.0) -> list[str]:
+def stop_processes(procs: list[subprocess.Popen], timeout_s: float = 15.0) -> None:
     """SIGINT every process, wait ``timeout_s``; then SIGTERM, wait 5 s; kill as a last resort.
 
-    Returns the command lines of the processes that had to be killed.
-    Before any of them is signalled, the shared-memory segments they map are
-    noted; those a killed process leaves behind are removed afterwards.
+    A process that had to be killed is named on stderr. Before any of them
+    is signalled, the shared-memory segments they map are noted; those a
+    killed process leaves behind are removed afterwards.
     """
     segments = fastdds_segments([p.pid for p in procs if p.poll() is None])
     for p in procs:
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
-    killed = []
     deadline = time.monotonic() + timeout_s
     for p in procs:
         try:
@@ -197,14 +236,12 @@ def stop_processes(procs: list[subprocess.Popen], timeout_s: float = 15.0) -> li
                 # benchmark must still end, so the process is killed and named.
                 p.kill()
                 p.wait(timeout=5)
-                killed.append(' '.join(str(a) for a in p.args))
                 print(f'warning: {" ".join(str(a) for a in p.args[-3:])} did not stop on '
                       'SIGINT/SIGTERM and was killed', file=sys.stderr, flush=True)
     removed = remove_unused_segments(segments)
     if removed:
         print(f'removed {len(removed)} shared-memory files left by stopped nodes',
               file=sys.stderr, flush=True)
-    return killed
 
 
 def _start(speedup: float, deployment: str, wake_us: int) -> list[subprocess.Popen]:
@@ -259,7 +296,6 @@ class Listener:
         self.status_published: dict[int, int] = {}
         self.envelope_stage: list[float] = []
         self.diagnosis_stage: list[float] = []
-        self.windows = 0
         self.window_seqs: list[int] = []  # of every /bearing/fault_frequency message
         self.status_seqs: list[int] = []  # of every window the envelope node published
         self.values: dict[str, dict[str, str]] = {}
@@ -273,7 +309,6 @@ class Listener:
     def _on_fault(self, m, info) -> None:
         now = time.monotonic()
         f = self.decode_fault_frequency(m)
-        self.windows += 1
         self.window_seqs.append(f.window_seq)
         t0 = self.block_arrival.get(f.stamp_ns)
         if t0 is not None:
@@ -321,9 +356,7 @@ def _keeps_up(seqs: list[int], published: list[int], latencies: list[float],
     if missing or undiagnosed:
         lost = sorted(set(missing) | set(undiagnosed))
         return False, f'{len(lost)} windows not diagnosed (seq {lost[0]}..{lost[-1]})'
-    third = len(latencies) // 3
-    first = float(np.median(latencies[:third]))
-    last = float(np.median(latencies[-third:]))
+    first, last = _third_medians(latencies)
     allowed = min(max(1e3 * hop_s, 20.0), 100.0)
     growth = f'median latency {first:.0f} -> {last:.0f} ms'
     if last > first + allowed:
@@ -335,7 +368,7 @@ def _run(listener: Listener, speedup: float, seconds: float, deployment: str, wa
          warmup_s: float = 2.0) -> dict[str, float]:
     procs = _start(speedup, deployment, wake_us)
     try:
-        listener.spin(60.0, until=lambda: listener.windows > 0)  # imports, discovery
+        listener.spin(60.0, until=lambda: len(listener.window_seqs) > 0)  # imports, discovery
         listener.spin(warmup_s)  # a few windows in steady state
         listener.reset()
         cpu0 = sum(cpu_seconds(p.pid) for p in procs)
@@ -349,14 +382,8 @@ def _run(listener: Listener, speedup: float, seconds: float, deployment: str, wa
     env = listener.values.get('/envelope_node: input', {})
     sim = listener.values.get('/simulator_node: simulator', {})
     diag = listener.values.get('/diagnosis_node: input', {})
-    lat = np.asarray(listener.latencies)
-    arr = np.asarray(listener.arrival_latencies)
-    ana = np.asarray(listener.analysis_ms)
-    env_stage = np.asarray(listener.envelope_stage)
-    dia_stage = np.asarray(listener.diagnosis_stage)
-
-    def pct(a: np.ndarray, q: float) -> float:
-        return float(np.percentile(a, q)) if a.size else float('nan')
+    lat, arr, ana = listener.latencies, listener.arrival_latencies, listener.analysis_ms
+    env_stage, dia_stage = listener.envelope_stage, listener.diagnosis_stage
     keeps_up, why = _keeps_up(listener.window_seqs, listener.status_seqs, listener.latencies,
                               0.5 / speedup)
     held = sorted({v['cpu_wake_latency'] for v in listener.values.values()
@@ -364,18 +391,18 @@ def _run(listener: Listener, speedup: float, seconds: float, deployment: str, wa
     return {
         'speedup': speedup,
         'cpu_percent': 100.0 * cpu / wall,
-        'latency_p50_ms': float(np.percentile(lat, 50)) if lat.size else float('nan'),
-        'latency_p99_ms': float(np.percentile(lat, 99)) if lat.size else float('nan'),
-        'arrival_p50_ms': float(np.percentile(arr, 50)) if arr.size else float('nan'),
-        'arrival_p99_ms': float(np.percentile(arr, 99)) if arr.size else float('nan'),
-        'latency_max_ms': float(lat.max()) if lat.size else float('nan'),
-        'envelope_stage_p50_ms': pct(env_stage, 50),
-        'envelope_stage_p99_ms': pct(env_stage, 99),
-        'diagnosis_stage_p50_ms': pct(dia_stage, 50),
-        'diagnosis_stage_p99_ms': pct(dia_stage, 99),
-        'analysis_p50_ms': float(np.percentile(ana, 50)) if ana.size else float('nan'),
-        'analysis_p99_ms': float(np.percentile(ana, 99)) if ana.size else float('nan'),
-        'windows': listener.windows,
+        'latency_p50_ms': percentile(lat, 50),
+        'latency_p99_ms': percentile(lat, 99),
+        'arrival_p50_ms': percentile(arr, 50),
+        'arrival_p99_ms': percentile(arr, 99),
+        'latency_max_ms': max(lat, default=float('nan')),
+        'envelope_stage_p50_ms': percentile(env_stage, 50),
+        'envelope_stage_p99_ms': percentile(env_stage, 99),
+        'diagnosis_stage_p50_ms': percentile(dia_stage, 50),
+        'diagnosis_stage_p99_ms': percentile(dia_stage, 99),
+        'analysis_p50_ms': percentile(ana, 50),
+        'analysis_p99_ms': percentile(ana, 99),
+        'windows': len(listener.window_seqs),
         'lost_blocks': int(env.get('lost_blocks', '-1')),
         'envelope_windows': int(env.get('windows', '-1')),
         'diagnosed_windows': int(diag.get('windows', '-1')),
@@ -400,7 +427,7 @@ def _wake_probe(seconds: float = 10.0, period_s: float = 0.01) -> dict[str, floa
         late.append(1e3 * (time.monotonic() - deadline))
         deadline += period_s
     a = np.asarray(late)
-    return {'p50_ms': float(np.percentile(a, 50)), 'p99_ms': float(np.percentile(a, 99)),
+    return {'p50_ms': percentile(a, 50), 'p99_ms': percentile(a, 99),
             'max_ms': float(a.max()), 'over_50_ms': int(np.sum(a > 50.0)), 'n': int(a.size)}
 
 
@@ -421,8 +448,8 @@ def _reference(repeats: int = 30) -> dict[str, float]:
             analyze_window(x, fs_hz=10_000.0, channel_names=names, config=cfg)
             if i >= 2:
                 times.append(1e3 * (time.perf_counter() - t0))
-        out[f'{label}_p50_ms'] = float(np.percentile(times, 50))
-        out[f'{label}_p99_ms'] = float(np.percentile(times, 99))
+        out[f'{label}_p50_ms'] = percentile(times, 50)
+        out[f'{label}_p99_ms'] = percentile(times, 99)
     return out
 
 
@@ -449,23 +476,15 @@ def main() -> int:
     parser.add_argument('--deployment', choices=('monitor', 'processes'), default='monitor',
                         help='the three nodes composed in one process (monitor, default) or '
                              'as three processes')
-    parser.add_argument('--cpu-wake-latency-us', type=int, default=0, metavar='US',
-                        help='the nodes\' cpu_wake_latency_us (PM QoS request held while '
-                             'they run; default 0, as cyclictest does; -1 leaves the '
-                             'system as it is)')
+    add_node_options(parser, DOMAINS)
     parser.add_argument('--compare', action='store_true',
                         help='also run the real-time interval with -1 (the untuned system) '
                              'and print it for comparison')
-    parser.add_argument('--domain-id', type=int, choices=range(101), metavar='ID',
-                        help=f'ROS_DOMAIN_ID of the run (default: a free one of '
-                             f'{DOMAINS.start}..{DOMAINS.stop - 1})')
     args = parser.parse_args()
     if not args.seconds >= 5 or not args.max >= 1:
         parser.error(f'--seconds must be >= 5 (ten windows) and --max >= 1 (got '
                      f'{args.seconds}, {args.max})')
-    if not -1 <= args.cpu_wake_latency_us < 2**31:
-        parser.error(f'--cpu-wake-latency-us must be in [-1, 2147483647] (got '
-                     f'{args.cpu_wake_latency_us})')
+    check_node_options(parser, args)
     if args.compare and args.cpu_wake_latency_us < 0:
         parser.error('--compare compares against --cpu-wake-latency-us -1: give a value >= 0')
     domain = use_ros_domain(args.domain_id, DOMAINS)

@@ -47,8 +47,12 @@ from typing import Any
 import numpy as np
 from fleet import RigListener, params_yaml
 from pipeline import (
+    NODES,
+    add_node_options,
+    check_node_options,
     cpu_seconds,
     machine_busy_seconds,
+    percentile,
     rss_mb,
     stop_processes,
     use_ros_domain,
@@ -59,7 +63,6 @@ DOMAINS = range(96, 99)
 #: a window not diagnosed this long after its last block was published is undiagnosed, s
 GRACE_S = 10.0
 RSS_PERIOD_S = 10.0
-NODES = ('simulator_node', 'envelope_node', 'diagnosis_node')
 
 
 def start_node_set(deployment: str, namespace: str, params: str,
@@ -77,10 +80,6 @@ def growth_mb_per_h(samples: list[tuple[float, float]], after_s: float) -> float
     if len(pts) < 3 or np.ptp(pts[:, 0]) < 60.0:
         return float('nan')
     return float(np.polyfit(pts[:, 0] / 3600.0, pts[:, 1], 1)[0])
-
-
-def _pct(a: list[float], q: float) -> float:
-    return float(np.percentile(a, q)) if a else float('nan')
 
 
 class Soak:
@@ -140,7 +139,8 @@ class Soak:
                f'{self.counter("envelope_node", "lost_blocks") - m["lost"]:>5} '
                f'{self.counter("envelope_node", "out_of_order_blocks") - m["ooo"]:>4} '
                f'{p.undiagnosed - m["undiagnosed"]:>6}/{p.expected - m["expected"]:<6} '
-               f'{rss:>8.1f} {growth:>10.2f} {_pct(lat, 50):>7.1f} {_pct(lat, 99):>7.1f} '
+               f'{rss:>8.1f} {growth:>10.2f} '
+               f'{percentile(lat, 50):>7.1f} {percentile(lat, 99):>7.1f} '
                f'{max(lat, default=float("nan")):>7.1f} {100.0 * cpu / wall:>6.1f} '
                f'{100.0 * other / wall:>7.0f}')
         if time.monotonic() - self.t0 <= self.warmup_s:
@@ -163,15 +163,12 @@ def main() -> int:
     parser.add_argument('--warmup-minutes', type=float,
                         help='RSS samples before this are left out of the growth fit '
                              '(default: a fifth of the run, at most 5)')
-    parser.add_argument('--cpu-wake-latency-us', type=int, default=0, metavar='US',
-                        help="the nodes' cpu_wake_latency_us (default 0, as pipeline.py)")
-    parser.add_argument('--domain-id', type=int, choices=range(101), metavar='ID',
-                        help=f'ROS_DOMAIN_ID (default: a free one of {DOMAINS.start}..'
-                             f'{DOMAINS.stop - 1})')
+    add_node_options(parser, DOMAINS)
     args = parser.parse_args()
     if not args.minutes > 0 or not 0.01 <= args.speedup <= 1000:
         parser.error(f'--minutes must be > 0 and --speedup in [0.01, 1000] (got '
                      f'{args.minutes}, {args.speedup})')
+    check_node_options(parser, args)
     warmup_min = (min(5.0, args.minutes / 5.0) if args.warmup_minutes is None
                   else args.warmup_minutes)
     slice_s = 600.0 if args.minutes >= 10 else 60.0
@@ -194,7 +191,7 @@ def main() -> int:
                 soak = _soak(listener, ns, procs, args, warmup_min, slice_s)
             finally:
                 stop_processes(procs)
-                if not any(listener.rigs[ns].latencies):
+                if not listener.rigs[ns].latencies:
                     log.seek(0)
                     print(log.read()[-2000:], file=sys.stderr)
     listener.close()
@@ -240,13 +237,13 @@ def _summary(soak: Soak, minutes: float) -> int:
           f'windows undiagnosed, {p.diagnosed} diagnosed; RSS {first_rss:.1f} MB after the '
           f'warm-up -> {soak.rss[-1][1] if soak.rss else float("nan"):.1f} MB at the end, '
           f'{growth:.2f} MB/h (fit over {sum(t >= warmup_s for t, _ in soak.rss)} samples); '
-          f'latency p50 {_pct(after, 50):.1f} ms, p99 {_pct(after, 99):.1f} ms, max '
+          f'latency p50 {percentile(after, 50):.1f} ms, p99 {percentile(after, 99):.1f} ms, max '
           f'{max(after, default=float("nan")):.1f} ms over the {len(after)} windows after the '
           f'warm-up; this '
           f'listener missed {p.listener_missed} blocks', flush=True)
     print(json.dumps({'minutes': minutes, 'lost_blocks': lost,
                       'rss_growth_mb_per_h': round(growth, 2),
-                      'latency_p99_ms': round(_pct(after, 99), 1)}))
+                      'latency_p99_ms': round(percentile(after, 99), 1)}))
     return 0
 
 

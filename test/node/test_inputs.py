@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, String
-from support import listen, sim_blocks, spin_until
+from support import listen, sim_blocks, spin_for, spin_until
 
 from bearing_monitor import msgs
 from bearing_monitor.wire import topics
@@ -34,7 +34,6 @@ def test_a_best_effort_driver_needs_input_reliability_best_effort(ros) -> None:
     strict = EnvelopeNode(namespace='strict')
     lenient = EnvelopeNode(namespace='lenient', parameter_overrides=[
         Parameter('input_reliability', value='best_effort')])
-    src = ros.get_nodes()[0] if ros.get_nodes() else None
     import rclpy
 
     src = rclpy.create_node('driver')
@@ -53,7 +52,7 @@ def test_a_best_effort_driver_needs_input_reliability_best_effort(ros) -> None:
                 pub.publish(msgs.accel_to_msg(b.data, fs_hz=b.fs_hz,
                                               channel_names=b.channel_names, seq=b.seq,
                                               stamp_ns=b.stamp_ns))
-            spin_until(ros, lambda: False, 0.01)
+            spin_for(ros, 0.01)
         assert spin_until(ros, lambda: len(windows['lenient']) >= 3, 10.0)
         assert windows['strict'] == []
         status = lenient.stage.status(0.0)
@@ -96,7 +95,7 @@ def test_plain_arrays_and_a_joint_state_speed_through_the_nodes(ros) -> None:
             accel.publish(plain)
             js = JointState(name=['wheel', 'spindle'], velocity=[0.3, 2 * math.pi * 28.0])
             joints.publish(js)
-            spin_until(ros, lambda: False, 0.1)      # a real-time-like pace: 0.1 s a block
+            spin_for(ros, 0.1)      # a real-time-like pace: 0.1 s a block
         assert spin_until(ros, lambda: len(rows) >= 5, 20.0)
         truth = sim.ground_truth()['bearings']['front']['fault_hz']
         dec = diag.decisions['front']

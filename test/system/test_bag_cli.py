@@ -14,7 +14,7 @@ import signal
 import time
 
 import pytest
-from support import REPO, SAMPLES, Child
+from support import REPO, SAMPLES, Child, spin_for, spin_until, status_values
 from support import run_cli as _cli
 
 from bearing_monitor.bag.reader import open_bag
@@ -198,16 +198,11 @@ class _DiagnosticsListener:
 
     def _on_diag(self, msg) -> None:
         for status in msg.status:
-            values = {kv.key: kv.value for kv in status.values}
+            values = status_values(status)
             self.statuses[status.name] = (status.message, values)
             if 'fault' in values and status.name.endswith(' bearing'):
                 bearing = status.name.split(': ', 1)[-1].removesuffix(' bearing')
                 self.faults[bearing] = values
-
-    def spin_while(self, condition, timeout: float) -> None:
-        deadline = time.monotonic() + timeout
-        while condition() and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.1)
 
     def close(self) -> None:
         import rclpy
@@ -235,12 +230,12 @@ def _replay_diagnosis(bag: pathlib.Path, *, rate: float = 1.0, timeout: float = 
     listener = _DiagnosticsListener()
     try:
         ready = ('/envelope_node: input', '/diagnosis_node: input')
-        listener.spin_while(lambda: not all(n in listener.statuses for n in ready), 60.0)
+        spin_until(listener.executor, lambda: all(n in listener.statuses for n in ready), 60.0)
         assert all(n in listener.statuses for n in ready), listener.statuses
         # Envelope node: accel + rig, diagnosis node: rig.
         player = Child('-m', 'bearing_monitor.cli', 'play', str(bag), '--rate', str(rate),
                         '--wait-for-subscribers', '3', '--delay', '0.5')
-        listener.spin_while(lambda: player.proc.poll() is None, timeout)
+        spin_until(listener.executor, lambda: player.proc.poll() is not None, timeout)
         player.stop()
         err = ''.join(player.err)
         assert player.proc.returncode == 0, err
@@ -248,10 +243,9 @@ def _replay_diagnosis(bag: pathlib.Path, *, rate: float = 1.0, timeout: float = 
         def diagnosed() -> int:
             return int(listener.statuses['/diagnosis_node: input'][1]['windows'])
 
-        listener.spin_while(lambda: diagnosed() < windows, 30.0)
+        spin_until(listener.executor, lambda: diagnosed() >= windows, 30.0)
         assert diagnosed() == windows, listener.statuses
-        settle = time.monotonic() + 1.5  # one more 1 Hz /diagnostics with the last decision
-        listener.spin_while(lambda: time.monotonic() < settle, 5.0)
+        spin_for(listener.executor, 1.5)  # one more 1 Hz /diagnostics with the last decision
     finally:
         listener.close()
         for child in nodes:
@@ -462,9 +456,7 @@ def test_play_loop_and_clock(ros_domain: int) -> None:
         player = Child('-m', 'bearing_monitor.cli', 'play', str(SAMPLES / 'healthy'),
                         '--rate', '4', '--loop', '--clock', '--wait-for-subscribers', '1',
                         '--delay', '0.5')
-        deadline = time.monotonic() + 40
-        while seqs.count(0) < 3 and time.monotonic() < deadline:  # three passes begun
-            executor.spin_once(timeout_sec=0.1)
+        spin_until(executor, lambda: seqs.count(0) >= 3, 40)  # three passes begun
         player.stop()
         err = ''.join(player.err)
         executor.shutdown()

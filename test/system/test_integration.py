@@ -20,7 +20,16 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Float32MultiArray, String
-from support import REPO, Child, level_name, node_child, run_cli, spin_for, spin_until
+from support import (
+    REPO,
+    Child,
+    level_name,
+    node_child,
+    run_cli,
+    spin_for,
+    spin_until,
+    status_values,
+)
 
 from bearing_monitor import msgs
 from bearing_monitor.wire import topics
@@ -111,7 +120,7 @@ class Probe:
             if s.name.endswith(' bearing'):
                 bearing = s.name.split(': ', 1)[1].split(' ')[0]
                 self.statuses.append((self.sim_time_s(), bearing, level_name(s), s.message,
-                                      {kv.key: kv.value for kv in s.values}))
+                                      status_values(s)))
 
     def spin_until(self, done: Callable[[], bool], timeout_s: float) -> bool:
         return spin_until(self.executor, done, timeout_s)

@@ -13,7 +13,7 @@ import sys
 import time
 
 import pytest
-from support import REPO, run_cli, run_module
+from support import REPO, node_child, run_cli, run_module
 
 from bearing_monitor.nodes.tuning import CPU_LATENCY_DEVICE
 
@@ -67,25 +67,16 @@ def test_bad_start_parameters_exit_2_with_one_line(ros_domain: int, tmp_path, mo
 def test_sigterm_stops_the_simulator_cleanly(ros_domain: int, tmp_path) -> None:
     # Fast small blocks: the timer is often publishing when SIGTERM shuts the context down.
     for k in range(4):
-        log = tmp_path / f'sim{k}.log'
-        with open(log, 'w') as f:
-            proc = subprocess.Popen([sys.executable, '-m', 'bearing_monitor.nodes.simulator_node',
-                                     '--ros-args', '-p', 'speedup:=10.0', '-p',
-                                     'block_samples:=100'], stdout=f, stderr=subprocess.STDOUT,
-                                    cwd=REPO)
+        child = node_child('simulator_node', 'speedup:=10.0', 'block_samples:=100',
+                           log=tmp_path / f'sim{k}.log')
         try:
-            deadline = time.monotonic() + 30.0
-            while 'streaming 4 channels' not in log.read_text() and time.monotonic() < deadline:
-                assert proc.poll() is None, log.read_text()
-                time.sleep(0.1)
+            streaming = child.wait_for('streaming 4 channels', 30.0)
+            assert streaming or child.proc.poll() is None, child.text()
             time.sleep(0.5 + 0.3 * k)
-            proc.send_signal(signal.SIGTERM)
-            rc = proc.wait(timeout=15)
+            rc = child.stop(signal.SIGTERM)
         finally:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                proc.wait(timeout=15)
-        text = log.read_text()
+            child.stop()  # a no-op once stopped
+        text = child.text()
         assert rc == 0, text[-3000:]
         assert 'Traceback' not in text and 'RCLError' not in text
 

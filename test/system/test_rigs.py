@@ -25,7 +25,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float32MultiArray, String
-from support import REPO, Child, level_name, node_child, spin_until
+from support import REPO, Child, level_name, node_child, spin_for, spin_until, status_values
 
 from bearing_monitor import msgs
 from bearing_monitor.wire import topics
@@ -58,7 +58,7 @@ class Rigs:
     def _on_diag(self, m: DiagnosticArray) -> None:
         for s in m.status:
             self.statuses[s.name] = (s.hardware_id, level_name(s), s.message,
-                                     {kv.key: kv.value for kv in s.values})
+                                     status_values(s))
 
     def spin_until(self, done: Any, timeout_s: float) -> bool:
         return spin_until(self.executor, done, timeout_s)
@@ -94,7 +94,7 @@ def _check_rigs(tmp: pathlib.Path, defects: dict[str, str], executor: str = '') 
         # 7 simulated seconds on every rig: a fault is declared by ~2 s
         done = probe.spin_until(lambda: all(len(r) >= 12 for r in probe.rows.values()), 90.0)
         assert done, {n: len(r) for n, r in probe.rows.items()}
-        probe.spin_until(lambda: False, 1.5)    # one more /diagnostics from every node
+        spin_for(probe.executor, 1.5)    # one more /diagnostics from every node
         for name, defect in defects.items():
             _check_one(probe, name, defect)
         own = {name: [k for k in probe.statuses if k.startswith(f'/{name}/')]
@@ -166,7 +166,7 @@ def test_play_loop_keeps_the_fault_in_every_loop(ros_domain: int,
                    log=tmp_path / 'play.log')
     try:
         assert probe.spin_until(lambda: player.proc.poll() is not None, 120.0), player.text()
-        probe.spin_until(lambda: False, 1.5)
+        spin_for(probe.executor, 1.5)
         assert player.proc.returncode == 0, player.text()
         assert f'({loops} play(s))' in player.text()
         # a loop starts where the bag time goes back
