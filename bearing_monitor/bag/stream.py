@@ -144,23 +144,30 @@ def read_stream(path: str | os.PathLike[str], *, strict: bool = True,
         no rig metadata, undecodable messages; always naming the bag.
     """
     bag = open_bag(path)
+    # The namespace is chosen from the topics the files hold too, known only once
+    # they are read: a bag without metadata.yaml lists no topic before.
+    accel_by_topic: dict[str, list[BagMessage]] = {}
+    first: dict[str, BagMessage] = {}
+    kinds: dict[str, str | None] = {}  # topic -> its node-set topic (ACCEL, RIG, ...)
+    counts: dict[str, int] = {}
+    for m in bag.messages():
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+        kind = kinds.get(m.topic, '')
+        if kind == '':
+            split = split_namespace(m.topic)
+            kind = kinds[m.topic] = split[1] if split else None
+        if kind == ACCEL:
+            accel_by_topic.setdefault(m.topic, []).append(m)
+        elif kind in (RIG, TRUTH) and m.topic not in first:
+            first[m.topic] = m
     try:
-        ns = stream_namespace(list(bag.topics), namespace)
+        ns = stream_namespace(sorted(set(bag.topics) | set(counts)), namespace)
     except InputError as exc:
         msg = f'{bag.path}: {exc}'
         raise InputError(msg) from None
     accel_topic, rig_topic, truth_topic = (in_namespace(t, ns) for t in (ACCEL, RIG, TRUTH))
-    accel_msgs: list[BagMessage] = []
-    rig_msg = truth_msg = None
-    counts: dict[str, int] = {}
-    for m in bag.messages():
-        counts[m.topic] = counts.get(m.topic, 0) + 1
-        if m.topic == accel_topic:
-            accel_msgs.append(m)
-        elif m.topic == rig_topic and rig_msg is None:
-            rig_msg = m
-        elif m.topic == truth_topic and truth_msg is None:
-            truth_msg = m
+    accel_msgs = accel_by_topic.get(accel_topic, [])
+    rig_msg, truth_msg = first.get(rig_topic), first.get(truth_topic)
     bag.check_metadata(counts)
     if strict:
         _fail_on_problems(bag)

@@ -277,6 +277,16 @@ def test_missing_metadata(bag: pathlib.Path, tmp_path: pathlib.Path) -> None:
     assert len(stream.blocks) == 50
 
 
+def test_missing_metadata_of_a_namespaced_bag(tmp_path: pathlib.Path) -> None:
+    # the rig namespace comes from the topics the .mcap files hold (no metadata lists them)
+    d = write_stream_bag(tmp_path / 'ns', _signal(), fs_hz=FS, channel_names=NAMES, rig=RIG,
+                         truth=TRUTH, block_samples=1000, namespace='/rig1')
+    (d / 'metadata.yaml').unlink()
+    stream = read_stream(d, strict=False)
+    assert stream.namespace == '/rig1' and len(stream.blocks) == 50
+    assert stream.rig is not None and stream.truth is not None
+
+
 @pytest.mark.parametrize('text, what', [
     ('rosbag2_bagfile_information:\n  version: [9\n', 'not valid YAML at line 3'),
     ('just a string\n', 'no rosbag2_bagfile_information mapping'),
