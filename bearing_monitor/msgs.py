@@ -196,13 +196,9 @@ def json_to_msg(payload: Mapping[str, Any]) -> String:
 
 def rig_to_msg(rig: RigInfo | Mapping[str, Any]) -> String:
     """``bearing/rig`` message from a :class:`RigInfo` or its dict (validated)."""
-    info = rig if isinstance(rig, RigInfo) else RigInfo.from_dict(rig)
-    return json_to_msg(info.to_dict())
+    return String(data=payloads.encode_rig(rig))
 
 
 def truth_to_msg(truth: Mapping[str, Any]) -> String:
     """``bearing/truth`` message from ``Simulator.ground_truth()``."""
-    if 'bearings' not in truth:
-        err = f"ground truth lacks 'bearings' (keys: {sorted(truth)})"
-        raise InputError(err)
-    return json_to_msg(truth)
+    return String(data=payloads.encode_truth(truth))

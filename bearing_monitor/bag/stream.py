@@ -31,7 +31,7 @@ from bearing_monitor.core.diagnosis.recording import Recording, RecordingBearing
 from bearing_monitor.core.stream.blocks import AccelBlock, RigInfo
 from bearing_monitor.errors import ConfigError, InputError
 from bearing_monitor.wire.arrays import Array2D, decode_accel, encode_accel
-from bearing_monitor.wire.payloads import decode_rig, decode_truth, encode_json
+from bearing_monitor.wire.payloads import decode_rig, decode_truth, encode_rig, encode_truth
 from bearing_monitor.wire.topics import (
     ACCEL,
     RIG,
@@ -350,15 +350,13 @@ def write_stream_bag(out: str | os.PathLike[str], data: npt.ArrayLike, *, fs_hz:
         msg = f'block_samples must be >= 1 (got {block})'
         raise ConfigError(msg)
     _check_samples(samples, channel_names)
-    info = rig if isinstance(rig, RigInfo) else RigInfo.from_dict(rig)
-    if truth is not None and 'bearings' not in truth:
-        msg = f"ground truth lacks 'bearings' (keys: {sorted(truth)})"
-        raise InputError(msg)
+    rig_text = encode_rig(rig)
+    truth_text = encode_truth(truth) if truth is not None else None
     accel_topic, rig_topic, truth_topic = (in_namespace(t, namespace)
                                            for t in (ACCEL, RIG, TRUTH))
-    meta = [(rig_topic, string_cdr(encode_json(info.to_dict())))]
-    if truth is not None:
-        meta.append((truth_topic, string_cdr(encode_json(truth))))
+    meta = [(rig_topic, string_cdr(rig_text))]
+    if truth_text is not None:
+        meta.append((truth_topic, string_cdr(truth_text)))
     writer = BagWriter(out, compression=compression)
     try:
         stream_qos = [qos_profile()]

@@ -32,7 +32,8 @@ from bearing_monitor.wire.arrays import BandBlock, SpectrumBlock
 from bearing_monitor.wire.topics import RIG, TRUTH
 
 __all__ = ['LifeTruth', 'StringLike', 'analysis_from_parts', 'decode_json', 'decode_rig',
-           'decode_truth', 'encode_json', 'life_truth', 'transported', 'window_status']
+           'decode_truth', 'encode_json', 'encode_rig', 'encode_truth', 'life_truth',
+           'transported', 'window_status']
 
 
 class StringLike(Protocol):
@@ -77,6 +78,20 @@ def decode_json(msg: StringLike, topic: str) -> dict[str, Any]:
         err = f'{topic}: JSON must be an object (got {type(value).__name__})'
         raise InputError(err)
     return value
+
+
+def encode_rig(rig: RigInfo | Mapping[str, Any]) -> str:
+    """The text of a ``bearing/rig`` message from a :class:`RigInfo` or its dict (validated)."""
+    info = rig if isinstance(rig, RigInfo) else RigInfo.from_dict(rig)
+    return encode_json(info.to_dict())
+
+
+def encode_truth(truth: Mapping[str, Any]) -> str:
+    """The text of a ``bearing/truth`` message from ``Simulator.ground_truth()``."""
+    if 'bearings' not in truth:
+        err = f"ground truth lacks 'bearings' (keys: {sorted(truth)})"
+        raise InputError(err)
+    return encode_json(truth)
 
 
 def decode_rig(msg: StringLike) -> RigInfo:
