@@ -88,7 +88,8 @@ def _parse(meta_path: pathlib.Path, raw: bytes, problems: list[str]) -> tuple[bo
     loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
     try:
         return True, yaml.load(raw.decode('utf-8'), Loader=loader)
-    except (UnicodeDecodeError, yaml.YAMLError, RecursionError) as exc:
+    except (UnicodeDecodeError, yaml.YAMLError, RecursionError, ValueError) as exc:
+        # ValueError: a YAML timestamp that is no date (2001-02-30), from datetime
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         mark = getattr(exc, 'problem_mark', None)
         where = f' at line {mark.line + 1}' if mark is not None else ''

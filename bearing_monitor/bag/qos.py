@@ -52,7 +52,8 @@ def _parsed_qos(text: str) -> tuple[dict[str, Any], ...]:
     loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
     try:
         value = yaml.load(text, Loader=loader)
-    except (yaml.YAMLError, RecursionError):
+    except (yaml.YAMLError, RecursionError, ValueError):
+        # ValueError: a YAML timestamp that is no date (2001-02-30), from datetime
         return ()
     return tuple(clean_qos_profiles(value))
 

@@ -219,6 +219,18 @@ def test_a_qos_alias_bomb_in_a_channel_is_defused(tmp_path: pathlib.Path) -> Non
     assert json.dumps(b.topics['/x'].qos_profiles)  # nothing nested is left to expand
 
 
+@pytest.mark.parametrize('qos', ['- history: 2001-02-30\n', '- depth: 2001-13-01T99:00:00\n'])
+def test_a_qos_text_with_an_impossible_date_is_no_qos(tmp_path: pathlib.Path, qos: str) -> None:
+    # YAML reads these as timestamps and the datetime constructor raises ValueError
+    f = tmp_path / 'date.mcap'
+    f.write_bytes(b'\x89MCAP0\r\n' + _HEADER + _schema_rec(1, STRING)
+                  + _channel_rec(1, 1, '/x', {'offered_qos_profiles': qos})
+                  + _message_rec(1, 5, string_cdr('kept')))
+    b = open_bag(f)
+    assert [m.topic for m in b.messages()] == ['/x']
+    assert b.topics['/x'].qos_profiles == ()
+
+
 def _meta_with(bag: pathlib.Path, key: str, value: str) -> pathlib.Path:
     meta = bag / 'metadata.yaml'
     lines = meta.read_text().splitlines()
@@ -226,6 +238,16 @@ def _meta_with(bag: pathlib.Path, key: str, value: str) -> pathlib.Path:
     lines[i] = f'  {key}: {value}'
     meta.write_text('\n'.join(lines) + '\n')
     return meta
+
+
+def test_a_metadata_date_that_is_no_date_is_corrupt_metadata(bag: pathlib.Path) -> None:
+    meta = _meta_with(bag, 'version', '2001-02-30')
+    b = open_bag(bag)
+    assert b.metadata is None
+    assert b.problems == [f'{meta}: corrupt, not valid YAML (day is out of range for month); '
+                          'reading the .mcap files directly']
+    b.scan()
+    assert b.message_count == 22
 
 
 def test_a_message_count_of_1e18_is_corrupt_metadata(bag: pathlib.Path) -> None:
