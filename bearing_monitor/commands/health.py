@@ -24,6 +24,7 @@ import math
 import pathlib
 from typing import Any
 
+from bearing_monitor.core.jsonable import json_float
 from bearing_monitor.history.db import SCHEMA_VERSION, HistoryRow, TrendHistory
 from bearing_monitor.offline.trend_report import series_from_rows, write_trend_report
 
@@ -38,16 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='write health index, indicator and RUL figures (PNG)')
 
 
-def _opt(v: float | None) -> float | None:
-    return None if v is None or not math.isfinite(v) else float(v)
-
-
 def _summary(rows: tuple[HistoryRow, ...]) -> dict[str, Any]:
     first, last = rows[0], rows[-1]
     return {'rows': len(rows), 'span_s': last.t_s - first.t_s,
             'onset_s': None if last.onset_s is None else last.onset_s - first.t_s,
-            'health': _opt(last.health_index), 'rul_s': _opt(last.rul_s),
-            'rul_low_s': _opt(last.rul_low_s), 'rul_high_s': _opt(last.rul_high_s),
+            'health': json_float(last.health_index), 'rul_s': json_float(last.rul_s),
+            'rul_low_s': json_float(last.rul_low_s), 'rul_high_s': json_float(last.rul_high_s),
             'level': last.level}
 
 

@@ -90,6 +90,8 @@ class LiveNodes:
         import rclpy
         from rclpy.executors import ExternalShutdownException
 
+        from bearing_monitor.nodes.process import stop_nodes
+
         # rclpy's SIGINT handler shuts the context down; a spin_once that starts just
         # after that fails with an RCLError ('context is not valid') rather than
         # ExternalShutdownException: an error once the context is down is that Ctrl-C
@@ -98,13 +100,7 @@ class LiveNodes:
             or not rclpy.ok())
         if self.interrupted:
             print('demo: interrupted', file=sys.stderr)
-            from bearing_monitor.nodes.process import await_signal_shutdown
-
-            await_signal_shutdown()
-        self.executor.shutdown()
-        for node in self.nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        stop_nodes(self.executor, self.nodes, interrupted=self.interrupted)
         return self.interrupted
 
 

@@ -46,12 +46,20 @@ def add_namespace_option(parser: argparse.ArgumentParser, help_text: str) -> Non
     parser.add_argument('--namespace', default=None, metavar='NS', help=help_text)
 
 
-def parse_geometry(text: str) -> BearingGeometry:
+def parse_geometry(text: str, *, usage: str | None = None) -> BearingGeometry:
     """The bearing of ``--geometry N,BALL_M,PITCH_M[,ANGLE_DEG]``.
 
     >>> g = parse_geometry('9,7.94e-3,39.04e-3')
     >>> g.n_balls, round(g.orders().bpfo_hz, 3)
     (9, 3.585)
+
+    Parameters
+    ----------
+    text : str
+        The option's value.
+    usage : str, optional
+        What a value that is not three or four numbers is told, followed by
+        ``(got '...')``; default ``'--geometry must be 3 or 4 numbers ...'``.
 
     Raises
     ------
@@ -65,8 +73,11 @@ def parse_geometry(text: str) -> BearingGeometry:
     except ValueError:
         numbers = []
     if len(parts) not in (3, 4) or len(numbers) != len(parts):
-        msg = (f'--geometry must be 3 or 4 numbers N,BALL_M,PITCH_M[,ANGLE_DEG] '
-               f'({", ".join(GEOMETRY_FIELDS)}; got {text!r})')
+        if usage is None:
+            msg = (f'--geometry must be 3 or 4 numbers N,BALL_M,PITCH_M[,ANGLE_DEG] '
+                   f'({", ".join(GEOMETRY_FIELDS)}; got {text!r})')
+        else:
+            msg = f'{usage} (got {text!r})'
         raise InputError(msg)
     if not (math.isfinite(numbers[0]) and numbers[0].is_integer()):
         msg = f'--geometry: n_balls must be a whole number (got {parts[0]!r})'

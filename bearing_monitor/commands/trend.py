@@ -27,16 +27,11 @@ import json
 import pathlib
 import sys
 
+from bearing_monitor.commands.options import add_bearing_options, parse_geometry
 from bearing_monitor.core.health.fitting import fit_prior
 from bearing_monitor.core.health.prior import PrognosticsPrior, load_prior, save_prior
 from bearing_monitor.core.health.tracker import TrackerConfig
-from bearing_monitor.core.physics.bearing import (
-    GEOMETRY_FIELDS,
-    PRESETS,
-    BearingGeometry,
-    bearing_preset,
-    geometry_from_numbers,
-)
+from bearing_monitor.core.physics.bearing import GEOMETRY_FIELDS, BearingGeometry, bearing_preset
 from bearing_monitor.errors import InputError
 from bearing_monitor.offline.trend import TrendRun, run_trend, trend_runs
 from bearing_monitor.offline.trend_report import series_from_states, write_trend_report
@@ -54,13 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--rpm', type=float, default=None, metavar='R',
                         help='shaft speed, rev/min (overrides the source; without any speed '
                              'the fault-line indicators are not computed)')
-    which = parser.add_mutually_exclusive_group()
-    which.add_argument('--bearing', default=None, metavar='B',
-                       help=f'bearing preset ({", ".join(PRESETS)}); PRONOSTIA sources '
-                            'default to PRONOSTIA')
-    which.add_argument('--geometry', default=None, metavar='N,d_m,D_m[,angle_deg]',
-                       help='the bearing by its geometry: balls, ball and pitch diameters (m), '
-                            'contact angle (degrees, default 0)')
+    add_bearing_options(parser, what='the source (PRONOSTIA sources: PRONOSTIA)')
     parser.add_argument('--fs', type=float, default=None, metavar='HZ',
                         help='sample rate of delimited-text files, Hz (IMS-named files: 20000)')
     parser.add_argument('--json', action='store_true',
@@ -76,23 +65,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f'--fit-prior, to write (default ./{FITTED_PRIOR})')
 
 
-def parse_geometry(text: str) -> BearingGeometry:
-    """``--geometry N,d_m,D_m[,angle_deg]`` as a bearing (InputError or ConfigError)."""
-    parts = [p.strip() for p in str(text).split(',')]
-    try:
-        numbers = [float(p) for p in parts]
-    except ValueError:
-        numbers = []
-    if len(numbers) not in (3, 4):
-        msg = (f'--geometry must be {",".join(GEOMETRY_FIELDS[:3])}[,{GEOMETRY_FIELDS[3]}] '
-               f'(numbers, SI, the angle in degrees) (got {text!r})')
-        raise InputError(msg)
-    return geometry_from_numbers(*numbers, name='custom')
+#: What ``trend --geometry`` says of a value that is not three or four numbers.
+GEOMETRY_USAGE = (f'--geometry must be {",".join(GEOMETRY_FIELDS[:3])}[,{GEOMETRY_FIELDS[3]}] '
+                  '(numbers, SI, the angle in degrees)')
 
 
 def _bearing(args: argparse.Namespace) -> BearingGeometry | None:
     if args.geometry is not None:
-        return parse_geometry(args.geometry)
+        return parse_geometry(args.geometry, usage=GEOMETRY_USAGE)
     return bearing_preset(args.bearing) if args.bearing is not None else None
 
 

@@ -8,7 +8,16 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['json_ready']
+__all__ = ['json_float', 'json_ready']
+
+
+def json_float(v: float | np.floating[Any] | None) -> float | None:
+    """``v`` as a Python float, None for None, NaN and Inf (JSON ``null``, SQL ``NULL``).
+
+    >>> json_float(np.float32(0.5)), json_float(2), json_float(float('inf')), json_float(None)
+    (0.5, 2.0, None, None)
+    """
+    return None if v is None or not math.isfinite(v) else float(v)
 
 
 def json_ready(obj: Any) -> Any:
@@ -24,8 +33,7 @@ def json_ready(obj: Any) -> Any:
     if isinstance(obj, (bool, np.bool_)):
         return bool(obj)
     if isinstance(obj, (np.floating, float)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
+        return json_float(obj)
     if isinstance(obj, np.integer):
         return int(obj)
     return obj

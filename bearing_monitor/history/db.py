@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from bearing_monitor.core.health.tracker import LEVELS, HealthState
+from bearing_monitor.core.jsonable import json_float
 from bearing_monitor.errors import InputError
 
 __all__ = ['FORMAT', 'MEMORY', 'SCHEMA_VERSION', 'BearingSummary', 'HistoryError', 'HistoryRow',
@@ -72,11 +73,6 @@ _COLUMNS = ('t_s', 'stamp_ns', 'indicators', 'health_index', 'raw_index', 'level
 
 class HistoryError(InputError):
     """The trend database cannot be used; one line naming the file and why."""
-
-
-def _num(v: float | None) -> float | None:
-    """A float for a REAL column (NaN and None are NULL)."""
-    return None if v is None or not math.isfinite(v) else float(v)
 
 
 def _nan(v: Any) -> float:
@@ -145,9 +141,10 @@ class HistoryRow:
         """The INSERT values (bearing id first, then :data:`_COLUMNS`)."""
         return (bearing_id, float(self.t_s), int(self.stamp_ns),
                 json.dumps(dict(self.indicators), allow_nan=True, sort_keys=True),
-                _num(self.health_index), _num(self.raw_index), self.level,
-                int(bool(self.baseline_ready)), _num(self.onset_s), self.moved,
-                _num(self.rul_s), _num(self.rul_low_s), _num(self.rul_high_s), self.rul_model)
+                json_float(self.health_index), json_float(self.raw_index), self.level,
+                int(bool(self.baseline_ready)), json_float(self.onset_s), self.moved,
+                json_float(self.rul_s), json_float(self.rul_low_s), json_float(self.rul_high_s),
+                self.rul_model)
 
 
 @dataclass(frozen=True)

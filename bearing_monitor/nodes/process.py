@@ -33,6 +33,7 @@ __all__ = [
     'shut_down_while_running',
     'spin_nodes',
     'startup_error_line',
+    'stop_nodes',
     'stop_on_signals',
 ]
 
@@ -136,7 +137,7 @@ def spin_nodes(prog: str, factories: Sequence[Callable[[], Node]],
     keep_heap()
     nodes: list[Node] = []
     executor = _events_executor() if events else SingleThreadedExecutor()
-    started = False
+    started = interrupted = False
     try:
         for factory in factories:
             nodes.append(factory())
@@ -149,7 +150,7 @@ def spin_nodes(prog: str, factories: Sequence[Callable[[], Node]],
         else:
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
-        await_signal_shutdown()
+        interrupted = True
     except STARTUP_ERRORS as exc:
         if not started:
             print(startup_error_line(prog, exc), file=sys.stderr)
@@ -157,11 +158,23 @@ def spin_nodes(prog: str, factories: Sequence[Callable[[], Node]],
         if not shut_down_while_running(exc):
             raise
     finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        stop_nodes(executor, nodes, interrupted=interrupted)
     return 0
+
+
+def stop_nodes(executor: Executor, nodes: Sequence[Node], *, interrupted: bool = False) -> None:
+    """The end of a process' nodes: shut the executor down, destroy them, shut rclpy down.
+
+    ``interrupted`` (a SIGINT/SIGTERM or an external shutdown) first waits for
+    rclpy's signal thread to finish shutting the context down
+    (:func:`await_signal_shutdown`), which a node destroyed meanwhile races.
+    """
+    if interrupted:
+        await_signal_shutdown()
+    executor.shutdown()
+    for node in nodes:
+        node.destroy_node()
+    rclpy.try_shutdown()
 
 
 #: How long a process interrupted by a signal waits for rclpy to shut its context down, s.

@@ -43,6 +43,7 @@ from bearing_monitor.core.health.prior import PrognosticsPrior, load_prior
 from bearing_monitor.core.health.snapshots import Snapshots, read_csv_folder, read_npz
 from bearing_monitor.core.health.tracker import HealthState, TrackerConfig
 from bearing_monitor.core.health.trend import trend
+from bearing_monitor.core.jsonable import json_float
 from bearing_monitor.core.physics.bearing import BearingGeometry, bearing_preset, resolve_bearing
 from bearing_monitor.core.stream.blocks import RigInfo
 from bearing_monitor.errors import InputError
@@ -128,18 +129,15 @@ class TrendRun:
                 'snapshots': self.snapshots, 'span_s': self.span_s}
 
 
-def _opt(v: float | None) -> float | None:
-    return None if v is None or not math.isfinite(v) else float(v)
-
-
 def _final(b: BearingTrend) -> dict[str, Any]:
     s = b.states[-1]
     best = s.best_rul()
     t0 = float(b.table.t_s[0]) if len(b.table) else 0.0
     return {'onset_s': None if s.onset_s is None else float(s.onset_s - t0),
-            'health': _opt(s.health_index), 'rul_s': _opt(best[0]) if best else None,
-            'rul_low_s': _opt(best[1]) if best else None,
-            'rul_high_s': _opt(best[2]) if best else None, 'level': s.level}
+            'health': json_float(s.health_index),
+            'rul_s': json_float(best[0]) if best else None,
+            'rul_low_s': json_float(best[1]) if best else None,
+            'rul_high_s': json_float(best[2]) if best else None, 'level': s.level}
 
 
 def name_time_s(name: str) -> float | None:

@@ -155,7 +155,8 @@ class DiagnosisSettings:
 def diagnose_rig_window(analysis: WindowAnalysis, rig: RigInfo, *,
                         config: DiagnosisConfig = DiagnosisConfig(),
                         shaft_hz: float | None = None,
-                        speed_hz: float | None = None) -> dict[str, BearingWindow]:
+                        speed_hz: float | None = None,
+                        mismatch: dict[str, str] | None = None) -> dict[str, BearingWindow]:
     """Diagnose each bearing of the rig on its own channels (shared lines attributed).
 
     A rig with signature ``'spectrum'`` turns raw-spectrum scoring on.
@@ -173,6 +174,9 @@ def diagnose_rig_window(analysis: WindowAnalysis, rig: RigInfo, *,
     speed_hz : float, optional
         The window's measured shaft speed (a speed topic), Hz: used before
         the rig's.
+    mismatch : dict, optional
+        :func:`rig_stream_mismatch` of this window and rig when the caller
+        has it already (computed here otherwise).
 
     Raises
     ------
@@ -184,11 +188,7 @@ def diagnose_rig_window(analysis: WindowAnalysis, rig: RigInfo, *,
     if f_r is None:
         msg = 'shaft speed unknown: the rig gives none and no shaft_hz fallback is set'
         raise InputError(msg)
-    if rig.signature == 'spectrum' and not config.raw_spectrum:
-        config = dataclasses.replace(config, raw_spectrum=True)
-    bearings = {name: BearingChannels(rig.geometry(name), tuple(spec['channels']))
-                for name, spec in rig.bearings.items()}
-    disagree = rig_stream_mismatch(analysis, rig)
+    disagree = rig_stream_mismatch(analysis, rig) if mismatch is None else mismatch
     if disagree:
         # Attribution weighs every bearing's sensors against the others': with one
         # bearing's channels missing or the rates wrong, no bearing's call can be trusted.
@@ -196,6 +196,10 @@ def diagnose_rig_window(analysis: WindowAnalysis, rig: RigInfo, *,
                     f'rig and stream disagree on another bearing: {next(iter(disagree.values()))}'
                 )), rig.geometry(name).frequencies(f_r).as_dict())
                 for name in rig.bearings}
+    if rig.signature == 'spectrum' and not config.raw_spectrum:
+        config = dataclasses.replace(config, raw_spectrum=True)
+    bearings = {name: BearingChannels(rig.geometry(name), tuple(spec['channels']))
+                for name, spec in rig.bearings.items()}
     return diagnose_bearings(analysis, bearings, shaft_hz=f_r, config=config)
 
 
@@ -353,7 +357,7 @@ class DiagnosisStage:
             self.missed_windows += window_seq - self._last_seq - 1
             self._missed_at = now
         self._last_seq = window_seq
-        results = self._window_results(analysis, now)
+        results = self._window_results(analysis, now, disagree)
         rows, decisions = [], {}
         for bearing, bw in results.items():
             dec = self.tracker.update(bearing, bw.diagnosis, expected=bw.expected,
@@ -368,12 +372,12 @@ class DiagnosisStage:
         self.windows += 1
         return DiagnosedWindow(tuple(rows), results, decisions)
 
-    def _window_results(self, analysis: WindowAnalysis, now: float
-                        ) -> dict[str, BearingWindow]:
+    def _window_results(self, analysis: WindowAnalysis, now: float,
+                        mismatch: dict[str, str]) -> dict[str, BearingWindow]:
         """Each bearing's result: at the window's measured speed when a topic gives it."""
         if self.speed is None:
             return diagnose_rig_window(analysis, self.rig, config=self.diagnosis,
-                                       shaft_hz=self.fallback_shaft_hz)
+                                       shaft_hz=self.fallback_shaft_hz, mismatch=mismatch)
         span = max((ch.n_samples / ch.fs_hz for ch in analysis.channels if ch.fs_hz > 0),
                    default=0.0)
         ws = self.window_speed = self.speed.window(now, span, self.settings.speed_topic)
@@ -385,7 +389,8 @@ class DiagnosisStage:
                                         self.rig.geometry(name).frequencies(f_r).as_dict())
                     for name in self.rig.bearings}
         return diagnose_rig_window(analysis, self.rig, config=self.diagnosis,
-                                   shaft_hz=self.fallback_shaft_hz, speed_hz=ws.shaft_hz)
+                                   shaft_hz=self.fallback_shaft_hz, speed_hz=ws.shaft_hz,
+                                   mismatch=mismatch)
 
     def _bearing_status(self, bearing: str, now: float) -> StatusReport:
         spec = self.rig.bearings[bearing]
