@@ -137,11 +137,8 @@ def qos_overrides() -> QoSOverridingOptions:
 def array_to_msg(encoded: arrays.Array2D) -> Float32MultiArray:
     """The ``Float32MultiArray`` of a wire-layer encoding (row-major, offset 0)."""
     msg = Float32MultiArray()
-    rows, cols = encoded.rows, encoded.cols
-    msg.layout.dim = [
-        MultiArrayDimension(label=encoded.label0, size=rows, stride=rows * cols),
-        MultiArrayDimension(label=encoded.label1, size=cols, stride=cols),
-    ]
+    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
+                      for label, size, stride in encoded.dims]
     msg.layout.data_offset = 0
     msg.data = encoded.data
     return msg

@@ -149,26 +149,25 @@ class Bag:
 
     def check_counts(self, counts: dict[str, int]) -> None:
         """Add a problem for each topic whose metadata count differs from ``counts``."""
-        meta = self.metadata or {}
-        for entry in meta.get('topics_with_message_count') or []:
-            try:
-                name = entry['topic_metadata']['name']
-                listed = int(entry['message_count'])
-            except (KeyError, TypeError, ValueError):
-                continue
+        for tm, listed in self._metadata_topics():
+            name = tm['name']
             found = counts.get(name, 0)
             text = (f'{self.path / "metadata.yaml"}: lists {listed} messages on {name}, '
                     f'the .mcap files hold {found} readable ones')
             if listed != found and text not in self.problems:
                 self.problems.append(text)
 
-    def _metadata_types(self) -> dict[str, str]:
-        out = {}
+    def _metadata_topics(self) -> Iterator[tuple[dict[str, Any], int]]:
+        """``(topic_metadata, message_count)`` of each metadata topic.
+
+        :func:`~bearing_monitor.bag.metadata.load_metadata` has checked the
+        shape: a mapping with string ``name`` and ``type``, a count.
+        """
         for entry in (self.metadata or {}).get('topics_with_message_count') or []:
-            tm = entry.get('topic_metadata') if isinstance(entry, dict) else None
-            if isinstance(tm, dict) and isinstance(tm.get('name'), str):
-                out[tm['name']] = str(tm.get('type', ''))
-        return out
+            yield entry['topic_metadata'], entry['message_count']
+
+    def _metadata_types(self) -> dict[str, str]:
+        return {tm['name']: tm['type'] for tm, _ in self._metadata_topics()}
 
     # ------------------------------------------------------------------ summary
     @property
@@ -177,17 +176,18 @@ class Bag:
         :meth:`scan`, else the metadata's)."""
         out: dict[str, TopicInfo] = {}
         meta_counts: dict[str, int] = {}
-        for entry in (self.metadata or {}).get('topics_with_message_count') or []:
+        for tm, count in self._metadata_topics():
+            name = tm['name']
+            meta_counts[name] = count
+            qos = tm.get('offered_qos_profiles') or []
             try:
-                tm = entry['topic_metadata']
-                meta_counts[tm['name']] = int(entry.get('message_count', 0))
-                qos = tm.get('offered_qos_profiles') or []
-                qos = parse_qos_text(qos) if isinstance(qos, str) else clean_qos_profiles(qos)
-                out[tm['name']] = TopicInfo(tm['name'], str(tm['type']), meta_counts[tm['name']],
-                                            tuple(qos), str(tm.get('type_description_hash', '')),
-                                            '')
-            except (KeyError, TypeError, ValueError, AttributeError):
+                profiles = (parse_qos_text(qos) if isinstance(qos, str)
+                            else clean_qos_profiles(qos))
+            except ValueError:
+                # YAML's timestamp constructor raises it (a date such as 2001-02-30)
                 continue
+            out[name] = TopicInfo(name, tm['type'], count, tuple(profiles),
+                                  str(tm.get('type_description_hash', '')), '')
         for ch in self._channels.values():
             # The .mcap channel wins; metadata fills what a foreign writer left out.
             meta = out.get(ch.topic)

@@ -252,8 +252,7 @@ def array_cdr(encoded: Array2D) -> bytes:
     types = jazzy_typestore().types
     dim = types['std_msgs/msg/MultiArrayDimension']
     layout = types['std_msgs/msg/MultiArrayLayout'](
-        dim=[dim(label=encoded.label0, size=encoded.rows, stride=encoded.rows * encoded.cols),
-             dim(label=encoded.label1, size=encoded.cols, stride=encoded.cols)],
+        dim=[dim(label=label, size=size, stride=stride) for label, size, stride in encoded.dims],
         data_offset=0)
     msg = types['std_msgs/msg/Float32MultiArray'](
         layout=layout, data=np.frombuffer(encoded.data, dtype=np.float32))

@@ -52,8 +52,8 @@ from bearing_monitor.wire.topics import (
 __all__ = [
     'FAULT_FIELDS', 'PLAIN_LAYOUTS', 'Array2D', 'BandBlock', 'FaultFrequencyBlock',
     'MultiArrayLike', 'SpectrumBlock', 'decode_accel', 'decode_band',
-    'decode_fault_frequency', 'decode_plain_samples', 'decode_spectrum', 'encode_accel',
-    'encode_band', 'encode_fault_frequency', 'encode_spectrum',
+    'decode_fault_frequency', 'decode_plain_samples', 'decode_spectrum', 'decode_table',
+    'encode_accel', 'encode_band', 'encode_fault_frequency', 'encode_spectrum', 'make_array2d',
 ]
 
 #: Fields of the second dimension of ``bearing/fault_frequency``, in order.
@@ -78,8 +78,16 @@ class Array2D:
     cols: int
     data: array.array[float]
 
+    @property
+    def dims(self) -> tuple[tuple[str, int, int], tuple[str, int, int]]:
+        """``((label, size, stride), ...)`` of the two dimensions, row-major."""
+        return ((self.label0, self.rows, self.rows * self.cols),
+                (self.label1, self.cols, self.cols))
 
-def _make(names: Sequence[str], name0: str, label1: str, values: npt.ArrayLike) -> Array2D:
+
+def make_array2d(names: Sequence[str], name0: str, label1: str,
+                 values: npt.ArrayLike) -> Array2D:
+    """The :class:`Array2D` of (rows, cols) ``values``: ``dim[0]`` label ``name0:names``."""
     v = np.asarray(values)
     rows, cols = v.shape
     data = array.array('f', np.ascontiguousarray(v, dtype=np.float32).tobytes())
@@ -119,6 +127,33 @@ def unpack(msg: MultiArrayLike, topic: str, *, max_cols: int | None = None, min_
     return str(dims[0].label), str(dims[1].label), data.reshape(rows, cols)
 
 
+def decode_table(msg: MultiArrayLike, topic: str, *, row_name: str, col_name: str,
+                 width: int) -> tuple[npt.NDArray[np.float64], tuple[str, ...], int, int]:
+    """A fixed-width per-row table (band, fault frequency, health): rows ``row_name:...``,
+    columns ``col_name:window_seq=...;stamp_ns=...``, exactly ``width`` of them.
+
+    Returns
+    -------
+    values : ndarray, shape (rows, width)
+    names : tuple of str
+        The row names.
+    window_seq, stamp_ns : int
+
+    Raises
+    ------
+    InputError
+        Wrong layout, labels or column count.
+    """
+    label0, label1, data = unpack(msg, topic, max_cols=width)
+    names = parse_names(label0, row_name, topic)
+    if len(names) != data.shape[0] or data.shape[1] != width:
+        err = f'{topic}: expected {len(names)} x {width} values (got {data.shape})'
+        raise InputError(err)
+    kv = parse_kv(label1, col_name, topic)
+    return (data.astype(np.float64), names, get_int(kv, 'window_seq', topic),
+            get_int(kv, 'stamp_ns', topic))
+
+
 def _rows(label0: str, name: str, topic: str, rows: int) -> tuple[str, ...]:
     names = parse_names(label0, name, topic)
     if len(names) != rows:
@@ -132,7 +167,7 @@ def encode_accel(block: AccelBlock) -> Array2D:
     """One block as the ``bearing/accel`` array."""
     label = format_kv('sample', {'fs_hz': repr(block.fs_hz), 'seq': block.seq,
                                  'stamp_ns': block.stamp_ns})
-    return _make(block.channel_names, 'channel', label, block.data)
+    return make_array2d(block.channel_names, 'channel', label, block.data)
 
 
 def decode_accel(msg: MultiArrayLike) -> AccelBlock:
@@ -232,7 +267,7 @@ def encode_spectrum(spectra: npt.ArrayLike, *, df_hz: float, channel_names: Sequ
         raise InputError(err)
     label = format_kv('bin', {'df_hz': repr(float(df_hz)), 'window_seq': int(window_seq),
                               'stamp_ns': int(stamp_ns)})
-    return _make(names, 'channel', label, s)
+    return make_array2d(names, 'channel', label, s)
 
 
 def decode_spectrum(msg: MultiArrayLike, topic: str = SPECTRUM) -> SpectrumBlock:
@@ -267,19 +302,12 @@ def encode_band(bands: npt.ArrayLike, *, channel_names: Sequence[str], window_se
         err = f'bands shape {b.shape} does not match {len(names)} channels'
         raise InputError(err)
     label = format_kv('band_hz', {'window_seq': int(window_seq), 'stamp_ns': int(stamp_ns)})
-    return _make(names, 'channel', label, b)
+    return make_array2d(names, 'channel', label, b)
 
 
 def decode_band(msg: MultiArrayLike) -> BandBlock:
     """Unpack a ``bearing/band`` message."""
-    label0, label1, data = unpack(msg, BAND, max_cols=2)
-    names = parse_names(label0, 'channel', BAND)
-    if len(names) != data.shape[0] or data.shape[1] != 2:
-        err = f'{BAND}: expected {len(names)} x 2 values (got {data.shape})'
-        raise InputError(err)
-    kv = parse_kv(label1, 'band_hz', BAND)
-    return BandBlock(data.astype(np.float64), names, get_int(kv, 'window_seq', BAND),
-                     get_int(kv, 'stamp_ns', BAND))
+    return BandBlock(*decode_table(msg, BAND, row_name='channel', col_name='band_hz', width=2))
 
 
 # ----------------------------------------------------------- fault frequency
@@ -311,17 +339,10 @@ def encode_fault_frequency(values: npt.ArrayLike, *, bearing_names: Sequence[str
         err = f'fault values shape {v.shape} does not match {len(names)} bearings'
         raise InputError(err)
     label = format_kv('fault', {'window_seq': int(window_seq), 'stamp_ns': int(stamp_ns)})
-    return _make(names, 'bearing', label, v)
+    return make_array2d(names, 'bearing', label, v)
 
 
 def decode_fault_frequency(msg: MultiArrayLike) -> FaultFrequencyBlock:
     """Unpack a ``bearing/fault_frequency`` message."""
-    topic = FAULT_FREQUENCY
-    label0, label1, data = unpack(msg, topic, max_cols=len(FAULT_FIELDS))
-    names = parse_names(label0, 'bearing', topic)
-    if len(names) != data.shape[0] or data.shape[1] != len(FAULT_FIELDS):
-        err = f'{topic}: expected {len(names)} x {len(FAULT_FIELDS)} values (got {data.shape})'
-        raise InputError(err)
-    kv = parse_kv(label1, 'fault', topic)
-    return FaultFrequencyBlock(data.astype(np.float64), names, get_int(kv, 'window_seq', topic),
-                               get_int(kv, 'stamp_ns', topic))
+    return FaultFrequencyBlock(*decode_table(msg, FAULT_FREQUENCY, row_name='bearing',
+                                             col_name='fault', width=len(FAULT_FIELDS)))

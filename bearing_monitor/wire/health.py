@@ -26,7 +26,6 @@ to the second over a hundred days.
 
 from __future__ import annotations
 
-import array
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -35,8 +34,8 @@ import numpy.typing as npt
 
 from bearing_monitor.core.stream.blocks import check_channel_names
 from bearing_monitor.errors import InputError
-from bearing_monitor.wire.arrays import Array2D, MultiArrayLike, unpack
-from bearing_monitor.wire.labels import format_kv, format_names, get_int, parse_kv, parse_names
+from bearing_monitor.wire.arrays import Array2D, MultiArrayLike, decode_table, make_array2d
+from bearing_monitor.wire.labels import format_kv
 from bearing_monitor.wire.topics import HEALTH
 
 __all__ = ['HEALTH_FIELDS', 'HEALTH_STATES', 'HealthBlock', 'decode_health', 'encode_health']
@@ -72,8 +71,7 @@ def encode_health(values: npt.ArrayLike, *, bearing_names: Sequence[str], window
         err = f'health values shape {v.shape} does not match {len(names)} bearings'
         raise InputError(err)
     label = format_kv('health', {'window_seq': int(window_seq), 'stamp_ns': int(stamp_ns)})
-    data = array.array('f', np.ascontiguousarray(v, dtype=np.float32).tobytes())
-    return Array2D(format_names('bearing', list(names)), label, v.shape[0], v.shape[1], data)
+    return make_array2d(names, 'bearing', label, v)
 
 
 def decode_health(msg: MultiArrayLike) -> HealthBlock:
@@ -84,12 +82,5 @@ def decode_health(msg: MultiArrayLike) -> HealthBlock:
     InputError
         Wrong layout, labels or column count.
     """
-    label0, label1, data = unpack(msg, HEALTH, max_cols=len(HEALTH_FIELDS))
-    names = parse_names(label0, 'bearing', HEALTH)
-    if len(names) != data.shape[0] or data.shape[1] != len(HEALTH_FIELDS):
-        err = (f'{HEALTH}: expected {len(names)} x {len(HEALTH_FIELDS)} values '
-               f'(got {data.shape})')
-        raise InputError(err)
-    kv = parse_kv(label1, 'health', HEALTH)
-    return HealthBlock(data.astype(np.float64), names, get_int(kv, 'window_seq', HEALTH),
-                       get_int(kv, 'stamp_ns', HEALTH))
+    return HealthBlock(*decode_table(msg, HEALTH, row_name='bearing', col_name='health',
+                                     width=len(HEALTH_FIELDS)))

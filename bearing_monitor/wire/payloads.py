@@ -25,6 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from bearing_monitor.core.diagnosis.analysis import ChannelAnalysis, WindowAnalysis
+from bearing_monitor.core.jsonable import json_float
 from bearing_monitor.core.stream.blocks import RigInfo
 from bearing_monitor.core.stream.windows import Window
 from bearing_monitor.errors import InputError
@@ -183,11 +184,6 @@ def transported(channel: ChannelAnalysis) -> ChannelAnalysis:
                                band_hz=(float(band[0]), float(band[1])), kurtogram=None)
 
 
-def _json_float(x: float) -> float | None:
-    v = float(x)
-    return v if math.isfinite(v) else None
-
-
 def window_status(window: Window, analysis: WindowAnalysis) -> dict[str, Any]:
     """The ``bearing/window_status`` JSON object of one analysed window."""
     return {
@@ -200,8 +196,8 @@ def window_status(window: Window, analysis: WindowAnalysis) -> dict[str, Any]:
         'out_of_order_blocks': window.out_of_order_blocks,
         'channels': {ch.name: {
             'fs_hz': ch.fs_hz, 'n_samples': ch.n_samples, 'sensor_status': ch.sensor_status,
-            'sensor_detail': ch.sensor_detail, 'kurtosis': _json_float(ch.kurtosis),
-            'velocity_rms_mm_s': _json_float(ch.velocity_rms_mm_s), 'iso_zone': ch.iso_zone,
+            'sensor_detail': ch.sensor_detail, 'kurtosis': json_float(ch.kurtosis),
+            'velocity_rms_mm_s': json_float(ch.velocity_rms_mm_s), 'iso_zone': ch.iso_zone,
             'spectrum_df_hz': ch.spectrum_df_hz, 'envelope_df_hz': ch.envelope_df_hz,
             'excised_fraction': ch.excised_fraction,
         } for ch in analysis.channels},
