@@ -70,6 +70,9 @@ def check_params_files(argv: Sequence[str]) -> None:
             line = f' (line {where.line + 1})' if where is not None else ''
             msg = f'params file {path!r} is not valid YAML{line}: {getattr(exc, "problem", exc)}'
             raise ConfigError(msg) from None
+        except ValueError as exc:  # a YAML timestamp that is no date (2001-02-30)
+            msg = f'params file {path!r} is not valid YAML: {exc}'
+            raise ConfigError(msg) from None
         if not isinstance(content, dict):
             msg = (f'params file {path!r} must map node names to ros__parameters '
                    f'(got {type(content).__name__})')

@@ -38,6 +38,8 @@ _CLEARANCE = 'simulator_node:\n  ros__parameters:\n    radial_clearance_m: -1.0e
     ('simulator_node', ['--params-file', '{broken}'], {'broken': 'a: [1, 2\n'},
      "simulator_node: params file '{broken}' is not valid YAML (line 2): expected ',' "
      "or ']', but got '<stream end>'"),
+    ('simulator_node', ['--params-file', '{broken}'], {'broken': 'a:\n  b: 2001-02-30\n'},
+     "simulator_node: params file '{broken}' is not valid YAML: day is out of range for month"),
     ('simulator_node', ['--params-file', '{missing}'], {},
      "simulator_node: params file '{missing}' cannot be read: No such file or directory"),
     ('envelope_node', ['-p', 'overlap:=1.5'], {},
