@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import sys
@@ -50,6 +51,18 @@ def nodes_on(executor: Any, *nodes: Any) -> Iterator[None]:
     finally:
         for node in nodes:
             node.destroy_node()
+
+
+def wait_matched(pub: Any, timeout_s: float = 20.0, count: int = 1) -> bool:
+    """Poll (sleeping, no spinning) until ``pub`` has ``count`` matched subscriptions.
+
+    For a publisher whose subscriber is another process (a recorder that has
+    logged its subscription): True once matched, False at the deadline.
+    """
+    deadline = time.monotonic() + timeout_s
+    while pub.get_subscription_count() < count and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return pub.get_subscription_count() >= count
 
 
 def listen(node: Any, mtype: type, topic: str, qos: Any = None) -> list[Any]:
@@ -154,6 +167,19 @@ class Child:
         if self.log is not None:
             self._log.close()
         return code
+
+
+def console_scripts() -> dict[str, str]:
+    """setup.py's console scripts: executable name -> module of its ``main``."""
+    text = (REPO / 'setup.py').read_text()
+    return dict(re.findall(r"'([\w-]+) = (bearing_monitor[\w.]+):main'", text))
+
+
+def readme_block(marker: str) -> str | None:
+    """The ```bash block right after ``<!-- MARKER -->`` in README.md (None if there is none)."""
+    text = (REPO / 'README.md').read_text()
+    match = re.search(rf'<!-- {re.escape(marker)} -->\n```bash\n(.*?)\n```', text, re.S)
+    return match.group(1) if match else None
 
 
 def node_child(module: str, *params: str, log: pathlib.Path,

@@ -16,6 +16,7 @@ from bearing_monitor import msgs
 from bearing_monitor.core.health.tracker import HealthTracker, TrackerConfig
 from bearing_monitor.history.db import TrendHistory
 from bearing_monitor.wire import topics
+from bearing_monitor.wire.arrays import encode_accel
 from bearing_monitor.wire.health import HEALTH_FIELDS, decode_health
 
 pytestmark = pytest.mark.timeout(120)
@@ -57,9 +58,7 @@ class Source:
                           and health.stage.rig is not None, 10.0)
         target = health.stage.rows_written + 2 * int(len(blocks) / 10)
         for b in blocks:
-            self.pub.publish(msgs.accel_to_msg(b.data, fs_hz=b.fs_hz,
-                                               channel_names=b.channel_names, seq=b.seq,
-                                               stamp_ns=b.stamp_ns))
+            self.pub.publish(msgs.array_to_msg(encode_accel(b)))
             self.ros.spin_once(timeout_sec=0.005)
         assert spin_until(self.ros, lambda: health.stage.rows_written >= target, 30.0), \
             (health.stage.rows_written, target)

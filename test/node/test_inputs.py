@@ -13,11 +13,11 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, String
-from support import listen, sim_blocks, spin_for, spin_until
+from support import listen, nodes_on, sim_blocks, spin_for, spin_until
 
 from bearing_monitor import msgs
 from bearing_monitor.wire import topics
-from bearing_monitor.wire.arrays import decode_fault_frequency
+from bearing_monitor.wire.arrays import decode_fault_frequency, encode_accel
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -37,9 +37,7 @@ def test_a_best_effort_driver_needs_input_reliability_best_effort(ros) -> None:
     import rclpy
 
     src = rclpy.create_node('driver')
-    for n in (strict, lenient, src):
-        ros.add_node(n)
-    try:
+    with nodes_on(ros, strict, lenient, src):
         pubs = {ns: src.create_publisher(Float32MultiArray, f'/{ns}/{topics.ACCEL}',
                                          _best_effort()) for ns in ('strict', 'lenient')}
         windows = {ns: listen(src, String, f'/{ns}/{topics.WINDOW_STATUS}')
@@ -49,17 +47,12 @@ def test_a_best_effort_driver_needs_input_reliability_best_effort(ros) -> None:
         blocks, _, _ = sim_blocks(20)
         for b in blocks:
             for pub in pubs.values():
-                pub.publish(msgs.accel_to_msg(b.data, fs_hz=b.fs_hz,
-                                              channel_names=b.channel_names, seq=b.seq,
-                                              stamp_ns=b.stamp_ns))
+                pub.publish(msgs.array_to_msg(encode_accel(b)))
             spin_for(ros, 0.01)
         assert spin_until(ros, lambda: len(windows['lenient']) >= 3, 10.0)
         assert windows['strict'] == []
         status = lenient.stage.status(0.0)
         assert status.values['input_reliability'] == 'best_effort'
-    finally:
-        for n in (strict, lenient, src):
-            n.destroy_node()
 
 
 def test_plain_arrays_and_a_joint_state_speed_through_the_nodes(ros) -> None:
@@ -80,9 +73,7 @@ def test_plain_arrays_and_a_joint_state_speed_through_the_nodes(ros) -> None:
         Parameter('speed_topic', value='joint_states'),
         Parameter('speed_joint', value='spindle')])
     src = rclpy.create_node('driver', namespace='m1')
-    for n in (env, diag, src):
-        ros.add_node(n)
-    try:
+    with nodes_on(ros, env, diag, src):
         accel = src.create_publisher(Float32MultiArray, topics.ACCEL, msgs.accel_qos(100))
         rig_pub = src.create_publisher(String, topics.RIG, msgs.latched_qos())
         joints = src.create_publisher(JointState, 'joint_states', 10)
@@ -104,9 +95,6 @@ def test_plain_arrays_and_a_joint_state_speed_through_the_nodes(ros) -> None:
         last = decode_fault_frequency(rows[-1]).as_dict()['front']
         assert abs(last['detected_hz'] - truth) < 0.005 * truth
         assert env.stage.counters.windows >= 5 and env.stage.errors.total == 0
-    finally:
-        for n in (env, diag, src):
-            n.destroy_node()
 
 
 def test_an_oversized_rig_is_refused_and_the_node_keeps_reporting(ros) -> None:
@@ -125,9 +113,7 @@ def test_an_oversized_rig_is_refused_and_the_node_keeps_reporting(ros) -> None:
     diag = DiagnosisNode(namespace='big', parameter_overrides=[
         Parameter('diagnostics_period_s', value=0.2)])
     src = rclpy.create_node('rig_source', namespace='big')
-    for n in (diag, src):
-        ros.add_node(n)
-    try:
+    with nodes_on(ros, diag, src):
         pub = src.create_publisher(String, topics.RIG, msgs.latched_qos())
         arrays = listen(src, DiagnosticArray, topics.DIAGNOSTICS)
         assert spin_until(ros, lambda: pub.get_subscription_count() >= 1, 10.0)
@@ -151,6 +137,3 @@ def test_an_oversized_rig_is_refused_and_the_node_keeps_reporting(ros) -> None:
         inp = names['/big/diagnosis_node: input']
         assert inp.message.startswith('2 malformed messages')
         assert diag.stage.rig.source == 'diagnosis_node parameters'   # the old rig stands
-    finally:
-        for n in (diag, src):
-            n.destroy_node()

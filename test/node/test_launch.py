@@ -22,18 +22,13 @@ import pytest
 import yaml
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from support import REPO
+from support import REPO, console_scripts
 
 pytestmark = pytest.mark.timeout(120)
 
 LAUNCH = sorted((REPO / 'launch').glob('*.launch.xml'))
 SHARE = '$(find-pkg-share bearing_monitor)'
 VAR = re.compile(r'\$\(var ([A-Za-z_][A-Za-z0-9_]*)\)')
-
-
-def _console_scripts() -> dict[str, str]:
-    text = (REPO / 'setup.py').read_text()
-    return dict(re.findall(r"'([\w-]+) = (bearing_monitor[\w.]+):main'", text))
 
 
 def _path(text: str, args: dict[str, str]) -> pathlib.Path:
@@ -95,7 +90,7 @@ def _launched_nodes() -> list[tuple[pathlib.Path, ET.Element, dict[str, str]]]:
                          ids=lambda w: f'{w[0].name}:{w[1].get("exec")}')
 def test_every_node_parameter_is_declared_and_accepted(ros: Any, where: Any) -> None:
     path, elem, args = where
-    scripts = _console_scripts()
+    scripts = console_scripts()
     assert elem.get('pkg') == 'bearing_monitor'
     exe = elem.get('exec', '')
     assert exe in scripts, f'{path.name}: no console script {exe!r} in setup.py'

@@ -15,14 +15,19 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float32MultiArray, MultiArrayDimension, String
 from support import listen as _listen
-from support import sim_blocks, spin_for, spin_until, status_values
+from support import nodes_on, sim_blocks, spin_for, spin_until, status_values
 
 from bearing_monitor import msgs
 from bearing_monitor.core.physics.simulator import Simulator, SimulatorConfig
 from bearing_monitor.core.vocabulary import Level
 from bearing_monitor.stages.chain import run_stream
 from bearing_monitor.wire import topics
-from bearing_monitor.wire.arrays import decode_accel, decode_fault_frequency, decode_spectrum
+from bearing_monitor.wire.arrays import (
+    decode_accel,
+    decode_fault_frequency,
+    decode_spectrum,
+    encode_accel,
+)
 from bearing_monitor.wire.payloads import decode_json, decode_rig, decode_truth
 
 pytestmark = pytest.mark.timeout(90)
@@ -55,8 +60,7 @@ def test_simulator_refuses_invalid_values_and_keeps_running(ros) -> None:
     from bearing_monitor.nodes.simulator_node import SimulatorNode
 
     node = SimulatorNode(parameter_overrides=[Parameter('speedup', value=20.0)])
-    ros.add_node(node)
-    try:
+    with nodes_on(ros, node):
         r = node.set_parameters([Parameter('front_defect', value='crack')])[0]
         assert not r.successful and 'front_defect must be one of' in r.reason
         assert "(got 'crack')" in r.reason
@@ -79,8 +83,6 @@ def test_simulator_refuses_invalid_values_and_keeps_running(ros) -> None:
         assert node.rig().shaft_hz == 20.0
         truth = node._sim.ground_truth()
         assert truth['bearings']['front']['defect'] == 'inner_race'
-    finally:
-        node.destroy_node()
 
 
 def test_simulator_block_layout_and_content(ros) -> None:
@@ -91,9 +93,7 @@ def test_simulator_block_layout_and_content(ros) -> None:
         Parameter('model', value='paper'), Parameter('seed', value=7),
         Parameter('max_blocks', value=4), Parameter('publish_clock', value=True)])
     probe = rclpy.create_node('probe')
-    ros.add_node(node)
-    ros.add_node(probe)
-    try:
+    with nodes_on(ros, node, probe):
         blocks = _listen(probe, Float32MultiArray, topics.ACCEL)
         rigs = _listen(probe, String, topics.RIG, msgs.latched_qos())
         clocks = _listen(probe, ClockMsg, topics.CLOCK, 10)
@@ -122,16 +122,12 @@ def test_simulator_block_layout_and_content(ros) -> None:
         assert clocks, '/clock not published'
         spin_for(ros, 0.3)
         assert len(blocks) == 4  # max_blocks stops the stream
-    finally:
-        probe.destroy_node()
-        node.destroy_node()
 
 
 # ----------------------------------------------------------- envelope/diagnosis
 def _accel_msgs(n_blocks: int, *, fault: str = 'outer_race'):
     blocks, rig, _ = sim_blocks(n_blocks, front_defect=fault)
-    return [msgs.accel_to_msg(b.data, fs_hz=b.fs_hz, channel_names=b.channel_names, seq=b.seq,
-                              stamp_ns=b.stamp_ns) for b in blocks], rig
+    return [msgs.array_to_msg(encode_accel(b)) for b in blocks], rig
 
 
 def test_envelope_and_diagnosis_parameters(ros) -> None:
@@ -187,11 +183,8 @@ def chain(ros):
     from bearing_monitor.nodes.envelope_node import EnvelopeNode
 
     nodes = (EnvelopeNode(), DiagnosisNode(), rclpy.create_node('source'))
-    for n in nodes:
-        ros.add_node(n)
-    yield nodes
-    for n in nodes:
-        n.destroy_node()
+    with nodes_on(ros, *nodes):
+        yield nodes
 
 
 def test_nodes_match_the_offline_chain(ros, chain) -> None:
@@ -236,9 +229,7 @@ def test_malformed_messages_are_counted_reported_and_survived(ros) -> None:
                                             Parameter('diagnostics_period_s', value=0.2)])
     diag = DiagnosisNode(parameter_overrides=[Parameter('diagnostics_period_s', value=0.2)])
     src = rclpy.create_node('source')
-    for n in (env, diag, src):
-        ros.add_node(n)
-    try:
+    with nodes_on(ros, env, diag, src):
         pub = src.create_publisher(Float32MultiArray, topics.ACCEL, msgs.accel_qos(100))
         spec_pub = src.create_publisher(Float32MultiArray, topics.SPECTRUM,
                                         msgs.accel_qos(100))
@@ -290,9 +281,6 @@ def test_malformed_messages_are_counted_reported_and_survived(ros) -> None:
             pub.publish(m)
         assert spin_until(ros, lambda: len(windows) >= 2 + 5, 20.0)
         assert env_errors.total == 4
-    finally:
-        for n in (env, diag, src):
-            n.destroy_node()
 
 
 def test_envelope_follows_the_stream_format(ros) -> None:
@@ -303,9 +291,7 @@ def test_envelope_follows_the_stream_format(ros) -> None:
     env = EnvelopeNode(parameter_overrides=[Parameter('window_s', value=0.5),
                                             Parameter('overlap', value=0.0)])
     src = rclpy.create_node('source')
-    for n in (env, src):
-        ros.add_node(n)
-    try:
+    with nodes_on(ros, env, src):
         pub = src.create_publisher(Float32MultiArray, topics.ACCEL, msgs.accel_qos(100))
         spectra = _listen(src, Float32MultiArray, topics.ENVELOPE)
         statuses = _listen(src, String, topics.WINDOW_STATUS)
@@ -327,9 +313,6 @@ def test_envelope_follows_the_stream_format(ros) -> None:
         assert first['lost_blocks'] == 0 and second['lost_blocks'] == 1
         assert second['out_of_order_blocks'] == 1
         assert second['last_block_seq'] == 20
-    finally:
-        env.destroy_node()
-        src.destroy_node()
 
 
 def test_use_sim_time_follows_the_simulator_clock(ros) -> None:
@@ -341,9 +324,7 @@ def test_use_sim_time_follows_the_simulator_clock(ros) -> None:
                                              Parameter('model', value='paper'),
                                              Parameter('publish_clock', value=True)])
     diag = DiagnosisNode(parameter_overrides=[Parameter('use_sim_time', value=True)])
-    for n in (sim, diag):
-        ros.add_node(n)
-    try:
+    with nodes_on(ros, sim, diag):
         assert spin_until(ros, lambda: sim.blocks_published >= 30, 10.0)
         # Freeze the simulator, then let the diagnosis node take the last /clock
         # (on a loaded machine it may still be in flight).
@@ -357,9 +338,6 @@ def test_use_sim_time_follows_the_simulator_clock(ros) -> None:
         # which 30 simulated blocks at 10x have left about 2.7 s behind
         assert abs(diag_now - sim_now) <= 100_000_000
         assert sim_now - wall_now > 1_000_000_000
-    finally:
-        sim.destroy_node()
-        diag.destroy_node()
 
 
 def test_a_flat_sensor_is_reported_not_diagnosed(ros, chain) -> None:

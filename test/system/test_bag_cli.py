@@ -14,7 +14,7 @@ import signal
 import time
 
 import pytest
-from support import REPO, SAMPLES, Child, spin_for, spin_until, status_values
+from support import REPO, SAMPLES, Child, spin_for, spin_until, status_values, wait_matched
 from support import run_cli as _cli
 
 from bearing_monitor.bag.reader import open_bag
@@ -46,9 +46,7 @@ def test_sigkill_then_repair_loses_at_most_one_second(ros_domain: int,
                                     QoSProfile(depth=100,
                                                reliability=ReliabilityPolicy.RELIABLE))
         assert rec.wait_for('subscribed to /count', 30), rec.text()[-2000:]
-        deadline = time.monotonic() + 20
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_matched(pub, 20.0)
         assert pub.get_subscription_count() >= 1
         start = time.monotonic()
         while published < 80:  # 4 s at 20 Hz
@@ -248,8 +246,9 @@ def _replay_diagnosis(bag: pathlib.Path, *, rate: float = 1.0, timeout: float = 
         spin_for(listener.executor, 1.5)  # one more 1 Hz /diagnostics with the last decision
     finally:
         listener.close()
-        for child in nodes:
-            child.stop()
+        codes = [child.stop() for child in nodes]
+    # spin_nodes ends 0 on SIGINT: a node hanging on it (terminated/killed) or crashing fails
+    assert codes == [0, 0], [child.text()[-2000:] for child in nodes]
     return listener.faults
 
 
@@ -269,8 +268,9 @@ def test_record_play_diagnosis_round_trip(ros_domain: int, tmp_path: pathlib.Pat
     finally:
         rec.stop()
         rec_err = ''.join(rec.err)
-        sim.stop()
+        sim_code = sim.stop()
     assert rec.proc.returncode == 0, rec_err
+    assert sim_code == 0, sim.text()[-2000:]
     assert 'wrote' in rec_err
 
     # The recording: complete, rosbag2 v9, the simulator's blocks in order.

@@ -19,7 +19,7 @@ import time
 from collections.abc import Iterator
 
 import pytest
-from support import SAMPLES, Child
+from support import SAMPLES, Child, wait_matched
 from support import run_cli as _cli
 
 from bearing_monitor.bag.reader import open_bag
@@ -85,9 +85,7 @@ def _publish_until_stopped(rec: Child, limit: int = 2000) -> int:
         pub = node.create_publisher(UInt8MultiArray, BLOB_TOPIC,
                                     QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
         assert rec.wait_for(f'subscribed to {BLOB_TOPIC}', 30), rec.text()[-2000:]
-        deadline = time.monotonic() + 20
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_matched(pub, 20.0)
         assert pub.get_subscription_count() >= 1
         while rec.proc.poll() is None and sent < limit:
             pub.publish(UInt8MultiArray(data=sent.to_bytes(4, 'little')

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import pathlib
-import re
 import shutil
 import signal
 import subprocess
@@ -17,7 +16,7 @@ import sys
 import time
 
 import pytest
-from support import REPO
+from support import REPO, console_scripts, readme_block
 
 BIN = pathlib.Path(sys.executable).parent
 COLCON = str(BIN / 'colcon')
@@ -57,9 +56,7 @@ def test_colcon_lists_the_package_as_ament_python(workspace: pathlib.Path) -> No
 def test_install_tree_has_nodes_configs_and_marker(workspace: pathlib.Path) -> None:
     prefix = workspace / 'install' / 'bearing_monitor'
     lib = prefix / 'lib' / 'bearing_monitor'
-    assert sorted(p.name for p in lib.iterdir()) == [
-        'bearing-monitor', 'diagnosis_node', 'envelope_node', 'fleet', 'health_node',
-        'imu_adapter', 'monitor', 'simulator_node']
+    assert sorted(p.name for p in lib.iterdir()) == sorted(console_scripts())
     share = prefix / 'share'
     assert (share / 'ament_index' / 'resource_index' / 'packages' / 'bearing_monitor').is_file()
     pkg = share / 'bearing_monitor'
@@ -101,10 +98,9 @@ def test_node_starts_from_install(workspace: pathlib.Path, ros_domain: int) -> N
 
 
 def _readme_snippet() -> str:
-    text = (REPO / 'README.md').read_text()
-    match = re.search(r'<!-- colcon-snippet -->\n```bash\n(.*?)\n```', text, re.S)
-    assert match, 'README.md lost its <!-- colcon-snippet --> block'
-    return match.group(1)
+    block = readme_block('colcon-snippet')
+    assert block is not None, 'README.md lost its <!-- colcon-snippet --> block'
+    return block
 
 
 @pytest.mark.timeout(400)

@@ -11,19 +11,17 @@ from __future__ import annotations
 import json
 import os
 import pathlib
-import re
 import shutil
 import subprocess
 
 import pytest
-from support import REPO
+from support import REPO, readme_block
 
 
 def _examples() -> str:
-    text = (REPO / 'README.md').read_text()
-    match = re.search(r'<!-- examples -->\n```bash\n(.*?)\n```', text, re.S)
-    assert match, 'README.md lost its <!-- examples --> block'
-    return match.group(1)
+    block = readme_block('examples')
+    assert block is not None, 'README.md lost its <!-- examples --> block'
+    return block
 
 
 @pytest.mark.timeout(400)
